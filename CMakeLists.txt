@@ -1,0 +1,125 @@
+cmake_minimum_required(VERSION 3.25)
+project(gaitsynth VERSION 0.1.0 LANGUAGES CXX)
+
+# One library target per layer, each depending only on the layers below it:
+#   engine (Eigen, NLopt)  <-  engine_io (JSON documents)  <-  render  <-  server  <-  gaitsynth (CLI)
+# Sources are globbed per layer directory so each layer is "its folder".
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+option(GAITSYNTH_RENDER "build the render layer" ON)
+option(GAITSYNTH_SERVER "build the server layer" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(NLopt REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+
+# --- engine: pure computation -------------------------------------------------------------------
+file(GLOB ENGINE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/*.cpp)
+add_library(gaitsynth_engine STATIC ${ENGINE_SOURCES})
+target_include_directories(gaitsynth_engine PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(gaitsynth_engine PUBLIC Eigen3::Eigen NLopt::nlopt Threads::Threads)
+
+# --- engine_io: the SPEC's JSON documents, shared by the CLI and the server --------------------
+file(GLOB ENGINE_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/io/*.cpp)
+add_library(gaitsynth_engine_io STATIC ${ENGINE_IO_SOURCES})
+target_link_libraries(gaitsynth_engine_io PUBLIC gaitsynth_engine nlohmann_json::nlohmann_json)
+
+# --- render: off-screen drawing and image encoding ---------------------------------------------
+file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/render/*.cpp)
+if(RENDER_SOURCES AND GAITSYNTH_RENDER)
+  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+  pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+  pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
+  find_package(PNG REQUIRED)
+  find_package(GIF REQUIRED)
+  add_library(gaitsynth_render STATIC ${RENDER_SOURCES})
+  target_link_libraries(gaitsynth_render PUBLIC gaitsynth_engine_io
+    PRIVATE PkgConfig::OSMESA PkgConfig::EGL PkgConfig::FREETYPE PNG::PNG GIF::GIF)
+endif()
+
+# --- server: HTTP, jobs, storage -----------------------------------------------------------------
+file(GLOB SERVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/server/*.cpp)
+if(SERVER_SOURCES AND GAITSYNTH_SERVER)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+  add_library(gaitsynth_server STATIC ${SERVER_SOURCES})
+  target_link_libraries(gaitsynth_server PUBLIC gaitsynth_engine_io PkgConfig::HTTPLIB PkgConfig::SQLITE
+    spdlog::spdlog)
+  if(TARGET gaitsynth_render)
+    target_link_libraries(gaitsynth_server PUBLIC gaitsynth_render)
+  endif()
+  target_compile_definitions(gaitsynth_server PUBLIC
+    GAITSYNTH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+endif()
+
+# --- the gaitsynth binary --------------------------------------------------------------------------
+file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
+if(NOT TARGET gaitsynth_render)
+  list(FILTER APP_SOURCES EXCLUDE REGEX "render_command\\.cpp$")
+endif()
+if(NOT TARGET gaitsynth_server)
+  list(FILTER APP_SOURCES EXCLUDE REGEX "serve_command\\.cpp$")
+endif()
+add_executable(gaitsynth ${APP_SOURCES})
+target_link_libraries(gaitsynth PRIVATE gaitsynth_engine_io CLI11::CLI11)
+foreach(layer render server)
+  if(TARGET gaitsynth_${layer})
+    target_link_libraries(gaitsynth PRIVATE gaitsynth_${layer})
+    string(TOUPPER ${layer} LAYER)
+    target_compile_definitions(gaitsynth PRIVATE GAITSYNTH_HAS_${LAYER}=1)
+  endif()
+endforeach()
+
+# --- tests: one GoogleTest executable per layer, mirroring the source tree -------------------------
+enable_testing()
+include(GoogleTest)
+foreach(area engine io render server)
+  file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${area}/*.cpp)
+  if(TEST_SOURCES)
+    add_executable(test_${area} ${TEST_SOURCES})
+    target_link_libraries(test_${area} PRIVATE gaitsynth_engine_io GTest::gtest GTest::gtest_main GTest::gmock)
+    if(area STREQUAL "render" OR area STREQUAL "server")
+      target_link_libraries(test_${area} PRIVATE gaitsynth_${area})
+    endif()
+    target_compile_definitions(test_${area} PRIVATE
+      GAITSYNTH_BINARY="$<TARGET_FILE:gaitsynth>"
+      GAITSYNTH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(test_${area} gaitsynth)
+    gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
+endforeach()
+
+# Extra test drivers (shell, browser) register themselves here.
+file(GLOB EXTRA_TEST_SCRIPTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/scripts/*.sh)
+foreach(script ${EXTRA_TEST_SCRIPTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME script_${name} COMMAND bash ${script} $<TARGET_FILE:gaitsynth> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(script_${name} PROPERTIES TIMEOUT 600)
+endforeach()
+
+# --- benchmarks --------------------------------------------------------------------------------------
+file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
+if(BENCH_SOURCES)
+  add_executable(gaitsynth_bench ${BENCH_SOURCES})
+  target_link_libraries(gaitsynth_bench PRIVATE gaitsynth_engine_io benchmark::benchmark benchmark::benchmark_main)
+  foreach(layer render server)
+    if(TARGET gaitsynth_${layer})
+      target_link_libraries(gaitsynth_bench PRIVATE gaitsynth_${layer})
+      string(TOUPPER ${layer} LAYER)
+      target_compile_definitions(gaitsynth_bench PRIVATE GAITSYNTH_HAS_${LAYER}=1)
+    endif()
+  endforeach()
+endif()

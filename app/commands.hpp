@@ -1,0 +1,24 @@
+// Each `gaitsynth` subcommand registers itself on the CLI11 app from its own file.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace gaitsynth::app {
+
+// Exit codes shared by every subcommand (SPEC §5).
+constexpr int kExitOk = 0;
+constexpr int kExitNotFeasible = 1;
+constexpr int kExitUsage = 2;
+
+// A subcommand's action; it returns the process exit code.
+using Action = std::function<int()>;
+
+void register_engine_commands(CLI::App& app, Action& action);   // robot, evaluate, optimize, sweep
+#ifdef GAITSYNTH_HAS_RENDER
+void register_render_command(CLI::App& app, Action& action);    // render
+#endif
+#ifdef GAITSYNTH_HAS_SERVER
+void register_serve_command(CLI::App& app, Action& action);     // serve
+#endif
+
+}  // namespace gaitsynth::app

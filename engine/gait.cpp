@@ -1,0 +1,286 @@
+#include "engine/gait.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "engine/gait_detail.hpp"
+
+namespace gaitsynth {
+
+using detail::AD;
+using detail::val;
+
+const std::array<const char*, kParameterCount> kParameterNames = {
+    "T_ds",          "alpha_ids",        "delta1_ids",       "theta_ids",     "alpha_fds",
+    "delta1_fds",    "theta_fds",        "d",                "alpha_dot_iss", "delta1_slope_iss",
+    "delta2_slope_iss", "alpha_dot_fss", "delta1_slope_fss", "delta2_slope_fss", "delta1_int",
+    "theta_int",     "x_p_int",          "y_p_int"};
+
+template <class S>
+struct NodeBuffers {
+  std::vector<detail::SsGeometry<S>> geo;
+  std::vector<S> f, f_prime, mass_xg;
+  void resize(int n) {
+    geo.resize(n);
+    f.assign(n, S(0));
+    f_prime.assign(n, S(0));
+    mass_xg.assign(n, S(0));
+  }
+};
+
+struct EvaluationScratch {
+  NodeBuffers<double> values;
+  NodeBuffers<AD> duals;
+};
+
+namespace {
+
+constexpr double kAlphaOrderMargin = 0.01;  // rad: each phase sweeps at least this much α
+constexpr double kFMinFraction = 0.05;      // f ≥ 5 % of M·L² (19)
+
+const char* const kJointNames[4] = {"leg1_knee", "leg1_hip", "leg2_hip", "leg2_knee"};
+const char* const kStopNames[4] = {"delta1", "delta2", "delta2_minus_delta3", "delta4"};
+
+}  // namespace
+
+// The evaluation proper, for S = double (values) and S = AD (values and gradients).
+template <class S>
+struct GaitEvaluator::Work {
+  const GaitEvaluator& ev;
+  NodeBuffers<S>& buf;
+  Evaluation& out;
+
+  void put(int row, const S& v) {
+    if constexpr (std::is_same_v<S, double>) {
+      out.g[row] = v;
+    } else {
+      out.g[row] = v.value();
+      out.jacobian.row(row) = v.derivatives().transpose();
+    }
+  }
+
+  void joint_stops(Group first_group, int node, const Vec5<S>& q) {
+    const JointStops& js = ev.limits_.joint_stops;
+    const S angle[4] = {q[1], q[2], S(q[2] - q[3]), q[4]};
+    const double lo[4] = {js.knee_min, js.hip_min, js.hip_min, js.knee_min};
+    const double hi[4] = {js.knee_max, js.hip_max, js.hip_max, js.knee_max};
+    for (int j = 0; j < 4; ++j) {
+      const int row = ev.first_row(Group(first_group + j)) + 2 * node;
+      put(row, angle[j] - hi[j]);
+      put(row + 1, lo[j] - angle[j]);
+    }
+  }
+
+  // template (20) and joint rate rows for one node (SS nodes first, then DS nodes)
+  void motor_rows(int node, const detail::NodeState<S>& st) {
+    const Limits& lim = ev.limits_;
+    const double torque_scale = std::max(lim.max_torque(0.0), 1e-9);
+    for (int j = 0; j < 4; ++j) {
+      const S abs_rate = val(st.omega[j]) >= 0 ? st.omega[j] : S(-st.omega[j]);
+      const S cap = max_torque(abs_rate);
+      const int row = ev.first_row(Group(kTorqueLeg1Knee + j)) + 2 * node;
+      put(row, (st.tau_motor[j] - cap) / torque_scale);
+      put(row + 1, (-st.tau_motor[j] - cap) / torque_scale);
+      const int rate_row = ev.first_row(Group(kRateLeg1Knee + j)) + 2 * node;
+      put(rate_row, (st.omega[j] - lim.max_joint_rate) / lim.max_joint_rate);
+      put(rate_row + 1, (-st.omega[j] - lim.max_joint_rate) / lim.max_joint_rate);
+    }
+  }
+
+  // Γmax(|ω|) of the template polyline, differentiable inside each segment.
+  S max_torque(const S& abs_rate) const {
+    const auto& t = ev.limits_.torque_template;
+    const double w = val(abs_rate);
+    if (w <= t.front()[0]) return S(t.front()[1]);
+    for (size_t i = 1; i < t.size(); ++i) {
+      if (w <= t[i][0]) {
+        const double slope = (t[i][1] - t[i - 1][1]) / (t[i][0] - t[i - 1][0]);
+        return t[i - 1][1] + slope * (abs_rate - t[i - 1][0]);
+      }
+    }
+    return S(t.back()[1]);
+  }
+
+  void run(const Eigen::Matrix<S, kParameterCount, 1>& p) {
+    const ModelConstants& m = ev.model_;
+    const Limits& lim = ev.limits_;
+    const EvaluationSettings& set = ev.settings_;
+    const double weight = m.mass * m.gravity;
+    const double leg = m.femur + m.tibia;
+    const double f_ref = m.mass * leg * leg;
+
+    const detail::GaitShape<S> g = detail::build_shape(m, lim, p);
+
+    // level 0: the three configurations exist, α decreases over both phases
+    put(ev.first_row(kReachConfigurations) + 0, g.reach_ids);
+    put(ev.first_row(kReachConfigurations) + 1, g.reach_fds);
+    put(ev.first_row(kReachConfigurations) + 2, g.reach_int);
+    put(ev.first_row(kAlphaOrder) + 0, g.alpha_fss - g.alpha_iss + kAlphaOrderMargin);
+    put(ev.first_row(kAlphaOrder) + 1, g.alpha_fds - g.alpha_ids + kAlphaOrderMargin);
+
+    // ---- single support: geometry at the Chebyshev nodes in α --------------------------------
+    const ChebyshevRule& rs = ev.ss_rule_;
+    const int nss = rs.nodes();
+    for (int k = 0; k < nss; ++k) {
+      const double s = 0.5 * (1.0 - rs.x()[k]);
+      buf.geo[k] = detail::ss_geometry(m, g, s);
+      detail::ss_momentum_terms(m, buf.geo[k], buf.f[k], buf.f_prime[k], buf.mass_xg[k]);
+      joint_stops(kStopsSsDelta1, k, buf.geo[k].q);
+      put(ev.first_row(kFPositiveSs) + k, (kFMinFraction * f_ref - buf.f[k]) / f_ref);
+    }
+    const S half = -0.5 * g.ss_dalpha;  // dα/dx
+    const S sigma_iss = buf.f[0] * g.alpha_dot_iss;
+    const S sigma_iss2 = sigma_iss * sigma_iss;
+    S ss_time = S(0), ss_cost = S(0), alpha_dot_end = S(0);
+    detail::NodeState<S> st;
+    for (int k = 0; k < nss; ++k) {
+      // Φ(α_k) = −2 g ∫_{α_iss}^{α_k} M x_G f dα  (12), spectral cumulative quadrature
+      S integral = S(0);
+      for (int j = 0; j < nss; ++j) integral += rs.cumulative()(k, j) * (buf.mass_xg[j] * buf.f[j]);
+      const S sigma2 = sigma_iss2 - 2.0 * m.gravity * half * integral;
+      const S f = buf.f[k];
+      const double min_rate = lim.min_alpha_rate;
+      put(ev.first_row(kMonotonicSs) + k, (f * f * (min_rate * min_rate) - sigma2) / (f_ref * f_ref));  // (18)
+      const S f_safe = val(f) > 1e-3 * f_ref ? f : S(1e-3 * f_ref);
+      const S sigma2_safe = val(sigma2) > 1e-12 * f_ref * f_ref ? sigma2 : S(1e-12 * f_ref * f_ref);
+      using std::sqrt;
+      const S alpha_dot = -sqrt(sigma2_safe) / f_safe;  // (13)
+      const S alpha_ddot = -(m.gravity * buf.mass_xg[k] + buf.f_prime[k] * alpha_dot * alpha_dot) / f_safe;  // (14)
+      detail::ss_dynamics(m, set, buf.geo[k], alpha_dot, alpha_ddot, st);
+      const double w = rs.weights()[k];
+      ss_time += w * half / (-alpha_dot);
+      ss_cost += w * half * st.tau_motor.squaredNorm() / (-alpha_dot);
+      if (k == nss - 1) alpha_dot_end = alpha_dot;
+
+      motor_rows(k, st);
+      put(ev.first_row(kNormalForceSs) + k, (lim.min_normal_force - st.R1[1]) / weight);
+      const double mu = lim.friction_coefficient;
+      put(ev.first_row(kFrictionConeSs) + 2 * k, (st.R1[0] - mu * st.R1[1]) / weight);
+      put(ev.first_row(kFrictionConeSs) + 2 * k + 1, (-st.R1[0] - mu * st.R1[1]) / weight);
+      if (k > 0 && k < nss - 1) {
+        // clearance: the swing foot stays above y_max (1 − x²/d²)
+        const Points<S> pts = points(m, st.th);
+        const S x = pts.swing_foot[0], y = pts.swing_foot[1];
+        const double ymax = lim.swing_clearance;
+        const double scale = ymax > 0 ? ymax : 0.01;
+        put(ev.first_row(kSwingClearance) + k - 1, (ymax * (1.0 - x * x / (g.d * g.d)) - y) / scale);
+      }
+    }
+
+    // ---- double support: Chebyshev nodes in time -----------------------------------------------
+    const ChebyshevRule& rd = ev.ds_rule_;
+    const int nds = rd.nodes();
+    S ds_cost = S(0);
+    Vec5<S> q;
+    for (int k = 0; k < nds; ++k) {
+      const S t = g.T_ds * (0.5 * (1.0 - rd.x()[k]));
+      S reach;
+      detail::ds_kinematics(m, lim, g, t, st, q, reach);
+      put(ev.first_row(kReachDoubleSupport) + k, reach);
+      joint_stops(kStopsDsDelta1, k, q);
+      put(ev.first_row(kMonotonicDs) + k, st.alpha_dot + lim.min_alpha_rate);  // (17)
+      detail::ds_dynamics(m, lim, set, g.d, st);
+      ds_cost += (0.5 * rd.weights()[k]) * g.T_ds * st.tau_motor.squaredNorm();
+      motor_rows(nss + k, st);
+      const int nf = ev.first_row(kNormalForceDs) + 2 * k;
+      put(nf, (lim.min_normal_force - st.R1[1]) / weight);
+      put(nf + 1, (lim.min_normal_force - st.R2[1]) / weight);
+      const double mu = lim.friction_coefficient;
+      const int fc = ev.first_row(kFrictionConeDs) + 4 * k;
+      put(fc + 0, (st.R1[0] - mu * st.R1[1]) / weight);
+      put(fc + 1, (-st.R1[0] - mu * st.R1[1]) / weight);
+      put(fc + 2, (st.R2[0] - mu * st.R2[1]) / weight);
+      put(fc + 3, (-st.R2[0] - mu * st.R2[1]) / weight);
+    }
+
+    // ---- equalities, durations, criterion (22), (24) --------------------------------------------
+    put(ev.first_row(kSpeed), (g.d - set.speed * (ss_time + g.T_ds)) / leg);
+    put(ev.first_row(kSsEndVelocity), alpha_dot_end - g.alpha_dot_fss);
+    const S criterion = (ss_cost + ds_cost) / g.d;
+    out.criterion = val(criterion);
+    out.ss_duration = val(ss_time);
+    out.ds_duration = val(g.T_ds);
+    if constexpr (!std::is_same_v<S, double>) out.criterion_gradient = criterion.derivatives().transpose();
+  }
+};
+
+GaitEvaluator::GaitEvaluator(const Robot& robot, const Limits& limits, const EvaluationSettings& settings)
+    : robot_(robot),
+      limits_(limits),
+      settings_(settings),
+      model_(robot),
+      ss_rule_(settings.ss_intervals),
+      ds_rule_(settings.ds_intervals) {
+  if (settings.ss_intervals % 2 != 0)
+    throw std::invalid_argument("ss_intervals must be even (the intermediate configuration is a node)");
+  if (limits.torque_template.empty()) throw std::invalid_argument("limits.torque_template is empty");
+  const int nss = ss_rule_.nodes(), nds = ds_rule_.nodes();
+  auto add = [&](const std::string& name, int level, int rows, ConstraintKind kind = ConstraintKind::kInequality) {
+    const bool required = level <= layout_.max_defining_level && name.rfind("joint_stop.", 0) != 0;
+    layout_.groups.push_back({name, level, required, kind, layout_.rows, rows});
+    layout_.rows += rows;
+  };
+  add("reach.configurations", 0, 3);
+  add("alpha_order", 0, 2);
+  add("reach.double_support", 1, nds);
+  for (const char* s : kStopNames) add(std::string("joint_stop.single_support.") + s, 2, 2 * nss);
+  for (const char* s : kStopNames) add(std::string("joint_stop.double_support.") + s, 2, 2 * nds);
+  add("monotonic.double_support", 3, nds);
+  add("f_positive.single_support", 4, nss);
+  add("monotonic.single_support", 4, nss);
+  for (const char* j : kJointNames) add(std::string("torque_template.") + j, 5, 2 * (nss + nds));
+  for (const char* j : kJointNames) add(std::string("joint_rate.") + j, 5, 2 * (nss + nds));
+  add("normal_force.single_support", 5, nss);
+  add("normal_force.double_support", 5, 2 * nds);
+  add("friction_cone.single_support", 5, 2 * nss);
+  add("friction_cone.double_support", 5, 4 * nds);
+  add("swing_clearance", 5, nss - 2);
+  add("speed", 5, 1, ConstraintKind::kEquality);
+  add("ss_end_velocity", 5, 1, ConstraintKind::kEquality);
+  if (static_cast<int>(layout_.groups.size()) != kGroupCount)
+    throw std::logic_error("constraint layout and Group enum disagree");
+}
+
+Evaluation GaitEvaluator::make_evaluation() const {
+  Evaluation e;
+  e.g = Eigen::VectorXd::Zero(layout_.rows);
+  e.jacobian.setZero(layout_.rows, kParameterCount);
+  e.criterion_gradient.setZero();
+  e.scratch = std::make_shared<EvaluationScratch>();
+  e.scratch->values.resize(ss_rule_.nodes());
+  e.scratch->duals.resize(ss_rule_.nodes());
+  return e;
+}
+
+namespace {
+bool defining_levels_hold(const ConstraintLayout& layout, const Eigen::VectorXd& g) {
+  for (const ConstraintGroup& group : layout.groups) {
+    if (!group.required_for_evaluation) continue;
+    if (g.segment(group.first_row, group.rows).maxCoeff() > 0) return false;
+  }
+  return true;
+}
+}  // namespace
+
+void GaitEvaluator::evaluate(const Parameters& p, Evaluation& out) const {
+  Work<double>{*this, out.scratch->values, out}.run(p);
+  out.defined = defining_levels_hold(layout_, out.g);
+}
+
+void GaitEvaluator::evaluate_with_gradient(const Parameters& p, Evaluation& out) const {
+  Eigen::Matrix<AD, kParameterCount, 1> pd;
+  for (int i = 0; i < kParameterCount; ++i) {
+    pd[i].value() = p[i];
+    pd[i].derivatives() = Eigen::Matrix<double, kParameterCount, 1>::Unit(i);
+  }
+  Work<AD>{*this, out.scratch->duals, out}.run(pd);
+  out.defined = defining_levels_hold(layout_, out.g);
+}
+
+double GaitEvaluator::group_value(const ConstraintGroup& group, const Eigen::VectorXd& g) const {
+  const auto seg = g.segment(group.first_row, group.rows);
+  return group.kind == ConstraintKind::kEquality ? seg.cwiseAbs().maxCoeff() : seg.maxCoeff();
+}
+
+}  // namespace gaitsynth

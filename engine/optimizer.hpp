@@ -1,0 +1,91 @@
+// Finding the optimal gait (§4.4): minimize C_Γ (24) over the 18 parameters under g(p) ≤ 0,
+// constraints treated by importance — first reach the region where the half step exists (levels
+// 0–4, by the projection (31)), then solve the full problem there — with NLopt and exact gradients.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/gait.hpp"
+#include "engine/robot.hpp"
+
+namespace gaitsynth {
+
+struct SolverOptions {
+  // "slsqp" (NLopt's SLSQP on the whole problem) or "auglag" (NLopt's AUGLAG around SLSQP).
+  std::string algorithm = "slsqp";
+  int max_iterations = 400;      // per stage
+  double time_limit_s = 60;      // whole job, wall clock
+  int multistart = 0;            // extra random starting points besides the default guess
+  std::uint64_t seed = 1;        // for the random starts; same seed, same result
+  // Coulomb smoothing ε (rad/s) during the search, §6 of the paper; the reported gait uses the
+  // exact law. The search runs a continuation over these values, largest first.
+  std::vector<double> friction_smoothing = {0.2, 0.05};
+  int ss_intervals = 24;         // Chebyshev intervals during the search
+  int ds_intervals = 12;
+  int verify_ss_intervals = 96;  // the final, exact-friction verification grid
+  int verify_ds_intervals = 32;
+};
+
+struct Progress {
+  int level = 0;           // 4 while reaching the defined region, 5 on the full problem
+  int iteration = 0;       // evaluations of the current stage
+  double criterion = 0;    // of the current point (NaN when undefined)
+  double max_violation = 0;  // largest constraint row, ≤ 0 when feasible
+  long evaluations = 0;    // all evaluations so far
+  double elapsed_s = 0;
+  int start = 0;           // which starting point (0 = default or warm start)
+};
+
+using ProgressCallback = std::function<void(const Progress&)>;
+
+// Set from any thread; the optimizer stops at its next evaluation and returns the best point.
+struct CancelToken {
+  std::atomic<bool> cancelled{false};
+  void cancel() { cancelled.store(true); }
+  bool is_cancelled() const { return cancelled.load(); }
+};
+
+struct OptimizeRequest {
+  double speed = 0.3;
+  Robot robot;
+  Limits limits;
+  bool coulomb_friction = true;
+  SolverOptions solver;
+  std::optional<Parameters> warm_start;  // starting point instead of the default guess
+};
+
+struct OptimizeResult {
+  Parameters parameters = Parameters::Zero();
+  bool feasible = false;      // every constraint holds under the exact friction law, dense grid
+  bool defined = false;       // levels 0–4 hold
+  double criterion = 0;       // exact friction, dense grid
+  double ss_duration = 0, ds_duration = 0;
+  // "optimal", "feasible_not_converged", "infeasible", "undefined", "cancelled", "time_limit"
+  std::string status;
+  std::string algorithm;
+  int iterations = 0;
+  long evaluations = 0;
+  double elapsed_s = 0;
+  std::string limiting_constraint;  // the most violated group when infeasible
+};
+
+// Validates the request (throws std::invalid_argument with the field named) and optimizes.
+OptimizeResult optimize(const OptimizeRequest& request, const ProgressCallback& progress = {},
+                        const CancelToken* cancel = nullptr);
+
+// Settings of the exact-friction verification evaluator that reports a result.
+EvaluationSettings verification_settings(const OptimizeRequest& request);
+
+// One optimization per speed, in increasing order, each warm-started from its neighbour's optimum.
+std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector<double>& speeds,
+                                  const ProgressCallback& progress = {}, const CancelToken* cancel = nullptr);
+
+// Request validation alone (what `optimize` throws): speed range, robot able to reach the ground…
+void validate_request(const OptimizeRequest& request);
+
+}  // namespace gaitsynth
