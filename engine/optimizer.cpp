@@ -65,6 +65,27 @@ class Problem {
     for (const ConstraintGroup& g : ev.layout().groups)
       if (g.required_for_evaluation)
         for (int r = 0; r < g.rows; ++r) defining_rows_.push_back(g.first_row + r);
+    all_inequality_rows_ = inequality_rows_;
+  }
+
+  // Working set: SLSQP's cost grows with the number of rows, and most rows (joint rates, torque
+  // template, far-off stops) are far from active. Only rows above −threshold are handed to the
+  // solver; the others are checked after each solve and added when violated. Returns whether
+  // the set grew.
+  bool update_working_set(const Evaluation& e, double threshold) {
+    std::vector<char> in(e.g.size(), 0);
+    if (working_set_active_)
+      for (int r : inequality_rows_) in[r] = 1;
+    bool grew = false;
+    std::vector<int> rows;
+    for (int r : all_inequality_rows_) {
+      const bool near = e.g[r] > -threshold;
+      if (in[r] || near) rows.push_back(r);
+      if (!in[r] && near && working_set_active_) grew = true;
+    }
+    inequality_rows_ = rows;
+    working_set_active_ = true;
+    return grew;
   }
 
   Parameters to_p(const double* x) const {
@@ -136,7 +157,7 @@ class Problem {
   }
 
   bool within_tolerance(const Evaluation& e) const {
-    for (int r : inequality_rows_)
+    for (int r : all_inequality_rows_)
       if (e.g[r] + margin_ > 1e-7) return false;
     for (int r : equality_rows_)
       if (std::abs(e.g[r]) > 1e-7) return false;
@@ -205,7 +226,8 @@ class Problem {
   Parameters origin_;
   Mode mode_;
   double margin_, c_scale_;
-  std::vector<int> inequality_rows_, equality_rows_, defining_rows_;
+  std::vector<int> inequality_rows_, equality_rows_, defining_rows_, all_inequality_rows_;
+  bool working_set_active_ = false;
   std::array<double, kParameterCount> x_cached_{};
   bool have_ = false;
   int evaluations_ = 0;
@@ -279,15 +301,6 @@ struct Driver {
       progress(pr);
     };
 
-    const nlopt::algorithm alg = request.solver.algorithm == "auglag" ? nlopt::AUGLAG : nlopt::LD_SLSQP;
-    nlopt::opt opt(alg, kParameterCount);
-    nlopt::opt local(nlopt::LD_SLSQP, kParameterCount);
-    if (alg == nlopt::AUGLAG) {
-      local.set_xtol_rel(1e-7);
-      local.set_ftol_rel(1e-9);
-      local.set_maxeval(request.solver.max_iterations);
-      opt.set_local_optimizer(local);
-    }
     std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
     for (int i = 0; i < kParameterCount; ++i) {
       xlo[i] = (lo[i] - start_p[i]) / parameter_scale()[i];
@@ -296,51 +309,70 @@ struct Driver {
       if (xhi[i] < 0) xhi[i] = 0;
       if (trust > 0) xlo[i] = std::max(xlo[i], -trust), xhi[i] = std::min(xhi[i], trust);
     }
-    opt.set_lower_bounds(xlo);
-    opt.set_upper_bounds(xhi);
-    opt.set_min_objective(
-        [](unsigned, const double* x, double* g, void* d) { return static_cast<Problem*>(d)->objective(x, g); }, &problem);
-    std::vector<double> itol(problem.inequality_rows().size(), 1e-8);
-    opt.add_inequality_mconstraint(
-        [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
-          auto* pr = static_cast<Problem*>(d);
-          pr->constraints(pr->inequality_rows(), pr->margin(), m, r, x, g);
-        },
-        &problem, itol);
-    if (mode == Problem::Mode::kFull) {
-      std::vector<double> etol(problem.equality_rows().size(), 1e-9);
-      opt.add_equality_mconstraint(
+    const nlopt::algorithm alg = request.solver.algorithm == "auglag" ? nlopt::AUGLAG : nlopt::LD_SLSQP;
+    auto make_opt = [&] {
+      nlopt::opt opt(alg, kParameterCount);
+      if (alg == nlopt::AUGLAG) {
+        nlopt::opt local(nlopt::LD_SLSQP, kParameterCount);
+        local.set_xtol_rel(1e-7);
+        local.set_ftol_rel(1e-9);
+        local.set_maxeval(request.solver.max_iterations);
+        opt.set_local_optimizer(local);
+      }
+      opt.set_lower_bounds(xlo);
+      opt.set_upper_bounds(xhi);
+      opt.set_min_objective(
+          [](unsigned, const double* x, double* g, void* d) { return static_cast<Problem*>(d)->objective(x, g); },
+          &problem);
+      std::vector<double> itol(problem.inequality_rows().size(), 1e-8);
+      opt.add_inequality_mconstraint(
           [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
             auto* pr = static_cast<Problem*>(d);
-            pr->constraints(pr->equality_rows(), 0.0, m, r, x, g);
+            pr->constraints(pr->inequality_rows(), pr->margin(), m, r, x, g);
           },
-          &problem, etol);
-    }
-    opt.set_maxeval(request.solver.max_iterations);
-    opt.set_xtol_rel(1e-7);
-    opt.set_ftol_rel(1e-10);
-    if (remaining() > 0) opt.set_maxtime(remaining());
+          &problem, itol);
+      if (mode == Problem::Mode::kFull) {
+        std::vector<double> etol(problem.equality_rows().size(), 1e-9);
+        opt.add_equality_mconstraint(
+            [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
+              auto* pr = static_cast<Problem*>(d);
+              pr->constraints(pr->equality_rows(), 0.0, m, r, x, g);
+            },
+            &problem, etol);
+      }
+      opt.set_maxeval(request.solver.max_iterations);
+      opt.set_xtol_rel(1e-7);
+      opt.set_ftol_rel(1e-10);
+      if (remaining() > 0) opt.set_maxtime(remaining());
+      return opt;
+    };
 
     std::vector<double> x(kParameterCount, 0.0);
     StageResult out;
     double f = 0;
-    // NLopt 2.7.1's SLSQP may stop on ftol/xtol at an infeasible iterate (fixed upstream after
-    // 2.7.1): restart it from there, with a fresh quasi-Newton model, while that happens.
-    for (int attempt = 0; attempt < kMaxRestarts; ++attempt) {
-      try {
-        out.code = opt.optimize(x, f);
-      } catch (const CancelledError&) {
-        out.cancelled = cancel && cancel->is_cancelled();
-        out.timed_out = !out.cancelled;
-        break;
-      } catch (const nlopt::roundoff_limited&) {
-        out.code = nlopt::ROUNDOFF_LIMITED;
-      } catch (const std::exception&) {
-        out.code = nlopt::FAILURE;
+    if (mode == Problem::Mode::kFull) problem.update_working_set(problem.evaluate(x.data()), kWorkingSetThreshold);
+    for (int round = 0; round < kMaxWorkingSetRounds; ++round) {
+      nlopt::opt opt = make_opt();
+      // NLopt 2.7.1's SLSQP may stop on ftol/xtol at an infeasible iterate (fixed upstream after
+      // 2.7.1): restart it from there, with a fresh quasi-Newton model, while that happens.
+      for (int attempt = 0; attempt < kMaxRestarts; ++attempt) {
+        try {
+          out.code = opt.optimize(x, f);
+        } catch (const CancelledError&) {
+          out.cancelled = cancel && cancel->is_cancelled();
+          out.timed_out = !out.cancelled;
+          break;
+        } catch (const nlopt::roundoff_limited&) {
+          out.code = nlopt::ROUNDOFF_LIMITED;
+        } catch (const std::exception&) {
+          out.code = nlopt::FAILURE;
+        }
+        if (out.code == nlopt::MAXEVAL_REACHED || out.code == nlopt::MAXTIME_REACHED) break;
+        if (problem.within_tolerance(problem.evaluate(x.data()))) break;
+        if (remaining() > 0) opt.set_maxtime(remaining());
       }
-      if (out.code == nlopt::MAXEVAL_REACHED || out.code == nlopt::MAXTIME_REACHED) break;
-      if (problem.within_tolerance(problem.evaluate(x.data()))) break;
-      if (remaining() > 0) opt.set_maxtime(remaining());
+      if (out.cancelled || out.timed_out || mode != Problem::Mode::kFull) break;
+      if (!problem.update_working_set(problem.evaluate(x.data()), kWorkingSetThreshold)) break;
     }
     // NLopt leaves x at its last iterate; prefer the best point that satisfied every row
     out.p = problem.to_p(x.data());
@@ -428,11 +460,33 @@ struct Driver {
       ss = std::min(2 * ss, request.solver.verify_ss_intervals);
       ds = std::min(2 * ds, request.solver.verify_ds_intervals);
     }
+    if (!r.feasible && r.defined) {
+      // Polish on the verification grid itself, with friction nearly exact (the smoothed law
+      // underestimates |τ| where a joint's rate crosses zero: it matters when the motor template
+      // is active), so that the semi-infinite constraints hold between the search nodes.
+      EvaluationSettings fine = verification_settings(request);
+      fine.friction_smoothing = kPolishSmoothing;
+      const GaitEvaluator ev(request.robot, request.limits, fine);
+      const StageResult polish = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5, kRefinementTrust);
+      r.iterations += polish.evaluations;
+      OptimizeResult candidate = r;
+      verify(polish.p, candidate);
+      if (candidate.feasible || polish.cancelled || polish.timed_out) {
+        r = candidate;
+        p = polish.p;
+        last = polish;
+      }
+    }
     return finish(p, r, last);
   }
 
-  static constexpr int kMaxRefinements = 2;
+  static constexpr int kMaxRefinements = 1;
+  // Smoothing of the last polish: small enough that the exact law's verification agrees within
+  // tolerance, large enough that SLSQP still sees a differentiable problem.
+  static constexpr double kPolishSmoothing = 0.005;
   static constexpr int kMaxRestarts = 4;
+  static constexpr int kMaxWorkingSetRounds = 4;
+  static constexpr double kWorkingSetThreshold = 0.3;  // scaled rows below −0.3 wait outside
   static constexpr double kInitialSlope = 0.05;
   static constexpr double kRefinementTrust = 1.0;  // scaled units: refinement only corrects
   static constexpr double kSearchMargin = 0.0;  // inequality rows ≤ −margin while searching

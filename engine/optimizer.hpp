@@ -24,11 +24,11 @@ struct SolverOptions {
   std::uint64_t seed = 1;        // for the random starts; same seed, same result
   // Coulomb smoothing ε (rad/s) during the search, §6 of the paper; the reported gait uses the
   // exact law. The search runs a continuation over these values, largest first.
-  std::vector<double> friction_smoothing = {0.2, 0.05};
+  std::vector<double> friction_smoothing = {0.05};
   int ss_intervals = 24;         // Chebyshev intervals during the search
   int ds_intervals = 12;
-  int verify_ss_intervals = 96;  // the final, exact-friction verification grid
-  int verify_ds_intervals = 32;
+  int verify_ss_intervals = 128;  // the final, exact-friction verification grid
+  int verify_ds_intervals = 96;
 };
 
 struct Progress {

@@ -1,0 +1,116 @@
+// Engine benchmarks (issues 2 and 3). Fixtures are built once; every batch starts from the same
+// state, so the figures are reproducible. Run: ./build/gaitsynth_bench --benchmark_filter=BM_
+#include <map>
+
+#include <benchmark/benchmark.h>
+
+#include "engine/gait.hpp"
+#include "engine/initial_guess.hpp"
+#include "engine/model.hpp"
+#include "engine/optimizer.hpp"
+
+namespace {
+
+using namespace gaitsynth;
+
+struct Fixture {
+  Robot robot = rabbit();
+  Limits limits = default_limits();
+  EvaluationSettings settings = [] {
+    EvaluationSettings s;
+    s.speed = 0.3;
+    s.friction_smoothing = 0.05;
+    s.ss_intervals = SolverOptions{}.ss_intervals;
+    s.ds_intervals = SolverOptions{}.ds_intervals;
+    return s;
+  }();
+  GaitEvaluator evaluator{robot, limits, settings};
+  Parameters guess = initial_guess(evaluator, 0.3);
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+OptimizeRequest request_at(double speed) {
+  OptimizeRequest r;
+  r.speed = speed;
+  r.robot = rabbit();
+  r.limits = default_limits();
+  return r;
+}
+
+const OptimizeResult& optimum_at(double speed) {
+  static std::map<double, OptimizeResult> cache;
+  auto it = cache.find(speed);
+  if (it == cache.end()) it = cache.emplace(speed, optimize(request_at(speed))).first;
+  return it->second;
+}
+
+void BM_Dynamics(benchmark::State& state) {
+  const ModelConstants m(rabbit());
+  Vec5<double> th, thd;
+  th << 1.4, 1.9, 1.5, -1.6, -2.0;
+  thd << -0.5, -0.3, 0.1, 1.2, 0.8;
+  for (auto _ : state) {
+    Mat5<double> M = mass_matrix(m, th);
+    Vec5<double> h = bias_forces(m, th, thd);
+    benchmark::DoNotOptimize(M);
+    benchmark::DoNotOptimize(h);
+    th[0] += 1e-12;  // keep the compiler from hoisting the work
+  }
+}
+BENCHMARK(BM_Dynamics);
+
+void BM_EvaluateGait(benchmark::State& state) {
+  Fixture& f = fixture();
+  Evaluation e = f.evaluator.make_evaluation();
+  for (auto _ : state) {
+    f.evaluator.evaluate(f.guess, e);
+    benchmark::DoNotOptimize(e.criterion);
+  }
+  state.counters["rows"] = f.evaluator.layout().rows;
+}
+BENCHMARK(BM_EvaluateGait)->Unit(benchmark::kMicrosecond);
+
+void BM_EvaluateGaitGradient(benchmark::State& state) {
+  Fixture& f = fixture();
+  Evaluation e = f.evaluator.make_evaluation();
+  for (auto _ : state) {
+    f.evaluator.evaluate_with_gradient(f.guess, e);
+    benchmark::DoNotOptimize(e.criterion_gradient);
+  }
+}
+BENCHMARK(BM_EvaluateGaitGradient)->Unit(benchmark::kMicrosecond);
+
+void BM_Optimize(benchmark::State& state) {
+  const OptimizeRequest r = request_at(0.3);
+  bool feasible = true;
+  for (auto _ : state) feasible = feasible && optimize(r).feasible;
+  state.counters["feasible"] = feasible;
+}
+BENCHMARK(BM_Optimize)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_OptimizeWarm(benchmark::State& state) {
+  OptimizeRequest r = request_at(0.3);
+  r.warm_start = optimum_at(0.25).parameters;
+  bool feasible = true;
+  for (auto _ : state) feasible = feasible && optimize(r).feasible;
+  state.counters["feasible"] = feasible;
+}
+BENCHMARK(BM_OptimizeWarm)->Unit(benchmark::kMillisecond)->Iterations(5);
+
+void BM_Sweep(benchmark::State& state) {
+  std::vector<double> speeds;
+  for (int i = 0; i < 15; ++i) speeds.push_back(0.1 + 0.05 * i);  // 0.1 … 0.8 m/s
+  int feasible = 0;
+  for (auto _ : state) {
+    feasible = 0;
+    for (const OptimizeResult& r : sweep(request_at(0.3), speeds)) feasible += r.feasible;
+  }
+  state.counters["feasible_points"] = feasible;
+}
+BENCHMARK(BM_Sweep)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
