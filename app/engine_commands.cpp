@@ -145,6 +145,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
     bool no_coulomb = false;
     std::uint64_t seed = 1;
     int multistart = 0;
+    std::string algorithm = "slsqp";
     TrajectoryOptions traj;
   };
   auto oa = std::make_shared<OptimizeArgs>();
@@ -154,6 +155,8 @@ void register_engine_commands(CLI::App& app, Action& action) {
   optimize_cmd->add_flag("--no-coulomb", oa->no_coulomb, "optimize without Coulomb friction");
   optimize_cmd->add_option("--seed", oa->seed, "seed of the random starts");
   optimize_cmd->add_option("--multistart", oa->multistart, "extra random starts")->check(CLI::Range(0, 64));
+  optimize_cmd->add_option("--algorithm", oa->algorithm, "slsqp (default) or auglag")
+      ->check(CLI::IsMember({"slsqp", "auglag"}));
   optimize_cmd->add_option("--out", oa->out, "write the gaitsynth.result/1 document here");
   add_trajectory_options(optimize_cmd, oa->traj);
   optimize_cmd->callback([oa, &action] {
@@ -165,6 +168,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       request.coulomb_friction = !oa->no_coulomb;
       request.solver.seed = oa->seed;
       request.solver.multistart = oa->multistart;
+      request.solver.algorithm = oa->algorithm;
       const OptimizeResult r = optimize(request);
       std::cout << summary_line(r, request.speed) << "\n";
       if (!oa->out.empty()) write_text(oa->out, io::result_to_json(request, r).dump(2));
@@ -178,7 +182,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
 
   // sweep -----------------------------------------------------------------------------------------
   struct SweepArgs {
-    std::string speeds, out, robot;
+    std::string speeds, out, robot, algorithm = "slsqp";
     bool no_coulomb = false;
   };
   auto sa = std::make_shared<SweepArgs>();
@@ -187,6 +191,8 @@ void register_engine_commands(CLI::App& app, Action& action) {
   sweep_cmd->add_option("--robot", sa->robot, "robot document (default RABBIT)");
   sweep_cmd->add_flag("--no-coulomb", sa->no_coulomb, "optimize without Coulomb friction");
   sweep_cmd->add_option("--out", sa->out, "write the gaitsynth.sweep/1 document here");
+  sweep_cmd->add_option("--algorithm", sa->algorithm, "slsqp (default) or auglag")
+      ->check(CLI::IsMember({"slsqp", "auglag"}));
   sweep_cmd->callback([sa, &action] {
     const std::vector<double> speeds = parse_speed_range(sa->speeds);
     action = [sa, speeds] {
@@ -194,6 +200,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       base.robot = load_robot(sa->robot);
       base.limits = default_limits();
       base.coulomb_friction = !sa->no_coulomb;
+      base.solver.algorithm = sa->algorithm;
       const std::vector<OptimizeResult> results = sweep(base, speeds);
       std::vector<json> docs;
       bool all = true;

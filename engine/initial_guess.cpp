@@ -96,6 +96,7 @@ bool make_consistent(const GaitEvaluator& ev, Parameters& p, bool fix_speed) {
     }
   }
   ev.evaluate(p, e);
+  if (!e.defined) return false;  // the integrated end velocity means nothing then
   p[kAlphaDotFss] += e.g[row_end];  // α̇_fss := the integrated end velocity (SS ignores α̇_fss)
   ev.evaluate(p, e);
   return e.defined;
@@ -106,11 +107,17 @@ Parameters perturbed_guess(const GaitEvaluator& ev, const Parameters& p, double 
   // typical scales of each parameter (s, rad, m, rad/s, slope)
   static const double scale[kParameterCount] = {0.03, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.3,
                                                 0.5,  0.5, 0.3, 0.5, 0.5, 0.1, 0.1, 0.1, 0.05};
+  // A random start is only useful where the half step can be computed: draw again (a bounded
+  // number of times, then smaller) until it is.
   Parameters q = p;
-  for (int i = 0; i < kParameterCount; ++i) q[i] += size * scale[i] * n(rng);
-  q[kDoubleSupportDuration] = std::max(q[kDoubleSupportDuration], 0.01);
-  q[kStepLength] = std::max(q[kStepLength], 0.05);
-  make_consistent(ev, q, true);
+  for (int attempt = 0; attempt < 60; ++attempt) {
+    const double s = size * std::pow(0.8, attempt / 10);
+    q = p;
+    for (int i = 0; i < kParameterCount; ++i) q[i] += s * scale[i] * n(rng);
+    q[kDoubleSupportDuration] = std::max(q[kDoubleSupportDuration], 0.01);
+    q[kStepLength] = std::max(q[kStepLength], 0.05);
+    if (make_consistent(ev, q, true)) return q;
+  }
   return q;
 }
 

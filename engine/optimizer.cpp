@@ -50,14 +50,15 @@ class CancelledError : public std::exception {};
 // constraint callbacks at the same x share one evaluation (with gradient).
 class Problem {
  public:
-  // kReachLevels: nearest point where levels 0–4 hold (stage 1); kProject: nearest point where the
+  // kReachLevels: nearest point where levels 0..max_level hold (stage 1); kProject: nearest point where the
   // step is computable (31); kFull: the whole problem.
   enum class Mode { kReachLevels, kProject, kFull };
 
-  Problem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale)
+  Problem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale,
+          int max_level = 4)
       : ev_(ev), e_(ev.make_evaluation()), origin_(origin), mode_(mode), margin_(margin), c_scale_(criterion_scale) {
     for (const ConstraintGroup& g : ev.layout().groups) {
-      if (mode == Mode::kReachLevels && g.level > ev.layout().max_defining_level) continue;
+      if (mode == Mode::kReachLevels && g.level > max_level) continue;
       if (mode == Mode::kProject && !g.required_for_evaluation) continue;
       for (int r = 0; r < g.rows; ++r)
         (g.kind == ConstraintKind::kEquality ? equality_rows_ : inequality_rows_).push_back(g.first_row + r);
@@ -105,7 +106,6 @@ class Problem {
 
   const Evaluation& evaluate(const double* x) {
     if (have_ && std::equal(x, x + kParameterCount, x_cached_.begin())) return e_;
-    if (should_stop && should_stop()) throw CancelledError();
     std::copy(x, x + kParameterCount, x_cached_.begin());
     const Parameters p = to_p(x);
     ev_.evaluate_with_gradient(p, e_);
@@ -129,7 +129,13 @@ class Problem {
     return e_;
   }
 
+  // Called by NLopt only: a stop request unwinds out of opt.optimize().
+  void check_stop() const {
+    if (should_stop && should_stop()) throw CancelledError();
+  }
+
   double objective(const double* x, double* grad) {
+    check_stop();
     if (mode_ != Mode::kFull) {  // (31): the nearest point where the constraints hold
       double v = 0;
       for (int i = 0; i < kParameterCount; ++i) {
@@ -147,6 +153,7 @@ class Problem {
 
   void constraints(const std::vector<int>& rows, double shift, unsigned m, double* result, const double* x,
                    double* grad) {
+    check_stop();
     const Evaluation& e = evaluate(x);
     for (unsigned k = 0; k < m; ++k) {
       const int r = rows[k];
@@ -279,7 +286,7 @@ struct Driver {
         c_scale = std::max(slope / kInitialSlope, 1e-6 * std::abs(e0.criterion) + 1e-12);
       }
     }
-    Problem problem(ev, start_p, mode, margin, c_scale);
+    Problem problem(ev, start_p, mode, margin, c_scale, level);
     problem.set_target(std::vector<double>(kParameterCount, 0.0));
     if (mode == Problem::Mode::kFull) {
       Evaluation e = ev.make_evaluation();
@@ -343,7 +350,7 @@ struct Driver {
       opt.set_maxeval(request.solver.max_iterations);
       opt.set_xtol_rel(1e-7);
       opt.set_ftol_rel(1e-10);
-      if (remaining() > 0) opt.set_maxtime(remaining());
+      opt.set_maxtime(std::max(remaining(), 1e-3));
       return opt;
     };
 
@@ -367,9 +374,11 @@ struct Driver {
         } catch (const std::exception&) {
           out.code = nlopt::FAILURE;
         }
-        if (out.code == nlopt::MAXEVAL_REACHED || out.code == nlopt::MAXTIME_REACHED) break;
+        if (out.code == nlopt::MAXTIME_REACHED || remaining() <= 0) out.timed_out = true;
+        if (cancel && cancel->is_cancelled()) out.cancelled = true;
+        if (out.timed_out || out.cancelled || out.code == nlopt::MAXEVAL_REACHED) break;
         if (problem.within_tolerance(problem.evaluate(x.data()))) break;
-        if (remaining() > 0) opt.set_maxtime(remaining());
+        opt.set_maxtime(remaining());
       }
       if (out.cancelled || out.timed_out || mode != Problem::Mode::kFull) break;
       if (!problem.update_working_set(problem.evaluate(x.data()), kWorkingSetThreshold)) break;
@@ -383,7 +392,7 @@ struct Driver {
                    problem.evaluate(problem.to_x(*best).data()).criterion < e_last.criterion))
         out.p = *best;
     }
-    if (out.code == nlopt::MAXTIME_REACHED) out.timed_out = true;
+    if (out.cancelled) out.timed_out = false;
     out.evaluations = problem.evaluations();
     if (std::getenv("GAITSYNTH_DEBUG_OPT")) {
       Evaluation e = ev.make_evaluation();
@@ -432,11 +441,14 @@ struct Driver {
       const GaitEvaluator ev(request.robot, request.limits, search_settings(smoothing.front(), request.solver.ss_intervals, request.solver.ds_intervals));
       Evaluation e = ev.make_evaluation();
       ev.evaluate(p, e);
-      bool levels_hold = true;
-      for (const ConstraintGroup& g : ev.layout().groups)
-        if (g.level <= ev.layout().max_defining_level && ev.group_value(g, e.g) > 0) levels_hold = false;
-      if (!levels_hold) {
-        StageResult s = run_stage(ev, p, Problem::Mode::kReachLevels, 1e-3, 4);
+      // the paper's Fig. 3: level by level, each stage keeping the levels before it
+      for (int level = 0; level <= ev.layout().max_defining_level; ++level) {
+        ev.evaluate(p, e);
+        bool holds = true;
+        for (const ConstraintGroup& g : ev.layout().groups)
+          if (g.level <= level && ev.group_value(g, e.g) > 0) holds = false;
+        if (holds) continue;
+        StageResult s = run_stage(ev, p, Problem::Mode::kReachLevels, 1e-3, level);
         r.iterations += s.evaluations;
         p = s.p;
         if (s.cancelled || s.timed_out) return finish(p, r, s);
