@@ -26,7 +26,9 @@ Parameters initial_guess(const GaitEvaluator& ev, double speed) {
   const double pi = std::numbers::pi;
   const double leg = m.femur + m.tibia;
   const double v = std::clamp(speed, 0.02, 2.0);
-  const double d = leg * (0.36 + 0.2 * v);
+  // step length growing with the Froude speed v/√(gL), as walking bipeds' do
+  const double froude = v / std::sqrt(ev.model().gravity * leg);
+  const double d = leg * (0.14 + 2.2 * froude);
   const double t_ds = 0.1;
   const double reach = 0.985 * leg;  // nearly straight legs: α then tracks the leg's angle
   const double shift = 0.5 * v * t_ds;

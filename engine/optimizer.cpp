@@ -67,6 +67,27 @@ class Problem {
       if (g.required_for_evaluation)
         for (int r = 0; r < g.rows; ++r) defining_rows_.push_back(g.first_row + r);
     all_inequality_rows_ = inequality_rows_;
+    row_margin_.assign(ev.layout().rows, margin);
+  }
+
+  // Per-group margins (rows ≤ −margin), learned from the dense verification: they absorb what the
+  // search grid cannot see between its nodes. Clearance rows next to the phase ends are exempt
+  // (foot and parabola both meet the ground there, the row is structurally zero).
+  void set_group_margins(const std::vector<double>& group_margin) {
+    const ConstraintLayout& layout = ev_.layout();
+    const ChebyshevRule& rule = ev_.ss_rule();
+    for (size_t gi = 0; gi < layout.groups.size(); ++gi) {
+      const ConstraintGroup& g = layout.groups[gi];
+      if (g.kind == ConstraintKind::kEquality) continue;
+      for (int r = 0; r < g.rows; ++r) {
+        double m = margin_ + group_margin[gi];
+        if (static_cast<int>(gi) == GaitEvaluator::kSwingClearance) {
+          const double s = 0.5 * (1.0 - rule.x()[r + 1]);
+          if (s < 0.05 || s > 0.95) m = margin_;
+        }
+        row_margin_[g.first_row + r] = m;
+      }
+    }
   }
 
   // Working set: SLSQP's cost grows with the number of rows, and most rows (joint rates, torque
@@ -115,7 +136,7 @@ class Problem {
     ++evaluations_;
     if (std::getenv("GAITSYNTH_DEBUG_EVAL")) {
       double worst = -1e300;
-      for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + margin_);
+      for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + row_margin_[r]);
       for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r]));
       double dx = 0;
       for (int i = 0; i < kParameterCount; ++i) dx = std::max(dx, std::abs(x[i]));
@@ -151,13 +172,14 @@ class Problem {
     return e.criterion / c_scale_;
   }
 
-  void constraints(const std::vector<int>& rows, double shift, unsigned m, double* result, const double* x,
+  // Rows of g at x; inequality rows shifted by their margins.
+  void constraints(const std::vector<int>& rows, bool inequality, unsigned m, double* result, const double* x,
                    double* grad) {
     check_stop();
     const Evaluation& e = evaluate(x);
     for (unsigned k = 0; k < m; ++k) {
       const int r = rows[k];
-      result[k] = e.g[r] + shift;
+      result[k] = e.g[r] + (inequality ? row_margin_[r] : 0.0);
       if (grad)
         for (int i = 0; i < kParameterCount; ++i) grad[k * kParameterCount + i] = e.jacobian(r, i) * parameter_scale()[i];
     }
@@ -165,7 +187,7 @@ class Problem {
 
   bool within_tolerance(const Evaluation& e) const {
     for (int r : all_inequality_rows_)
-      if (e.g[r] + margin_ > 1e-7) return false;
+      if (e.g[r] + row_margin_[r] > 1e-7) return false;
     for (int r : equality_rows_)
       if (std::abs(e.g[r]) > 1e-7) return false;
     return true;
@@ -178,7 +200,6 @@ class Problem {
 
   const std::vector<int>& inequality_rows() const { return inequality_rows_; }
   const std::vector<int>& equality_rows() const { return equality_rows_; }
-  double margin() const { return margin_; }
   int evaluations() const { return evaluations_; }
   void set_target(const std::vector<double>& x) { target_ = x; }
   void set_last_defined(const Parameters& p) { last_defined_ = p, have_defined_ = true; }
@@ -198,7 +219,7 @@ class Problem {
     opt.add_inequality_mconstraint(
         [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
           auto* pr = static_cast<Problem*>(d);
-          pr->constraints(pr->inequality_rows_, pr->margin_, m, r, x, g);
+          pr->constraints(pr->inequality_rows_, true, m, r, x, g);
         },
         &inner, tol);
     opt.set_maxeval(60);
@@ -233,6 +254,7 @@ class Problem {
   Parameters origin_;
   Mode mode_;
   double margin_, c_scale_;
+  std::vector<double> row_margin_;
   std::vector<int> inequality_rows_, equality_rows_, defining_rows_, all_inequality_rows_;
   bool working_set_active_ = false;
   std::array<double, kParameterCount> x_cached_{};
@@ -269,7 +291,7 @@ struct Driver {
 
   // `trust` > 0 keeps every scaled variable within ±trust of the start (refinement stages).
   StageResult run_stage(const GaitEvaluator& ev, const Parameters& start_p, Problem::Mode mode, double margin,
-                        int level, double trust = 0) {
+                        int level, double trust = 0, const std::vector<double>* group_margins = nullptr) {
     Parameters lo, hi;
     parameter_bounds(request.robot, lo, hi);
     // Scale the criterion so that its gradient in the scaled variables starts at kInitialSlope:
@@ -287,6 +309,7 @@ struct Driver {
       }
     }
     Problem problem(ev, start_p, mode, margin, c_scale, level);
+    if (group_margins) problem.set_group_margins(*group_margins);
     problem.set_target(std::vector<double>(kParameterCount, 0.0));
     if (mode == Problem::Mode::kFull) {
       Evaluation e = ev.make_evaluation();
@@ -335,7 +358,7 @@ struct Driver {
       opt.add_inequality_mconstraint(
           [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
             auto* pr = static_cast<Problem*>(d);
-            pr->constraints(pr->inequality_rows(), pr->margin(), m, r, x, g);
+            pr->constraints(pr->inequality_rows(), true, m, r, x, g);
           },
           &problem, itol);
       if (mode == Problem::Mode::kFull) {
@@ -343,7 +366,7 @@ struct Driver {
         opt.add_equality_mconstraint(
             [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
               auto* pr = static_cast<Problem*>(d);
-              pr->constraints(pr->equality_rows(), 0.0, m, r, x, g);
+              pr->constraints(pr->equality_rows(), false, m, r, x, g);
             },
             &problem, etol);
       }
@@ -409,7 +432,7 @@ struct Driver {
   }
 
   // Verification: exact friction law, dense grid.
-  void verify(const Parameters& p, OptimizeResult& r) const {
+  void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr) const {
     const GaitEvaluator ev(request.robot, request.limits, verification_settings(request));
     Evaluation e = ev.make_evaluation();
     ev.evaluate(p, e);
@@ -421,8 +444,10 @@ struct Driver {
     double worst = -std::numeric_limits<double>::infinity();
     r.feasible = e.defined && std::isfinite(e.criterion);
     r.limiting_constraint.clear();
+    if (group_values) group_values->clear();
     for (const ConstraintGroup& g : ev.layout().groups) {
       const double v = ev.group_value(g, e.g);
+      if (group_values) group_values->push_back(v);
       if (!(v <= kFeasibilityTolerance)) r.feasible = false;
       if (v > worst) worst = v, r.limiting_constraint = g.name;
     }
@@ -458,26 +483,50 @@ struct Driver {
     // dense exact verification finds a violation between the search nodes, the same problem on a
     // grid twice as fine, from where the coarser one ended (semi-infinite constraints).
     StageResult last;
-    int ss = request.solver.ss_intervals, ds = request.solver.ds_intervals;
-    for (int refinement = 0;; ++refinement) {
-      for (size_t i = (refinement == 0 ? 0 : smoothing.size() - 1); i < smoothing.size(); ++i) {
-        const GaitEvaluator ev(request.robot, request.limits, search_settings(smoothing[i], ss, ds));
-        last = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5, refinement == 0 ? 0.0 : kRefinementTrust);
-        r.iterations += last.evaluations;
-        p = last.p;
-        if (last.cancelled || last.timed_out) return finish(p, r, last);
-      }
-      verify(p, r);
-      if (r.feasible || refinement == kMaxRefinements) break;
-      ss = std::min(2 * ss, request.solver.verify_ss_intervals);
-      ds = std::min(2 * ds, request.solver.verify_ds_intervals);
+    const int ss0 = request.solver.ss_intervals, ds0 = request.solver.ds_intervals;
+    for (const double eps : smoothing) {
+      const GaitEvaluator ev(request.robot, request.limits, search_settings(eps, ss0, ds0));
+      last = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5);
+      r.iterations += last.evaluations;
+      p = last.p;
+      if (last.cancelled || last.timed_out) return finish(p, r, last);
     }
-    if (!r.feasible && r.defined) {
-      // Polish on the verification grid itself, with friction nearly exact (the smoothed law
-      // underestimates |τ| where a joint's rate crosses zero: it matters when the motor template
-      // is active), so that the semi-infinite constraints hold between the search nodes.
+    // Semi-infinite constraints: what the dense, exact verification finds between the search
+    // nodes becomes a margin of that group on the search grid, and the search is resumed there.
+    {
+      const GaitEvaluator ev(request.robot, request.limits, search_settings(smoothing.back(), ss0, ds0));
+      std::vector<double> group_values, group_margins(ev.layout().groups.size(), 0.0);
+      for (int round = 0;; ++round) {
+        verify(p, r, &group_values);
+        if (r.feasible || round == kMarginRounds) break;
+        for (size_t g = 0; g < group_values.size(); ++g)
+          if (group_values[g] > kFeasibilityTolerance) group_margins[g] += group_values[g] + 2 * kFeasibilityTolerance;
+        const StageResult s = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5, kRefinementTrust, &group_margins);
+        r.iterations += s.evaluations;
+        if (s.cancelled || s.timed_out) return finish(s.p, r, s);
+        p = s.p;
+        last = s;
+      }
+    }
+    // Fallback: the same problem on a grid twice as fine.
+    if (!r.feasible) {
+      const GaitEvaluator ev(request.robot, request.limits,
+                             search_settings(smoothing.back(), std::min(2 * ss0, request.solver.verify_ss_intervals),
+                                             std::min(2 * ds0, request.solver.verify_ds_intervals)));
+      const StageResult s = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5, kRefinementTrust);
+      r.iterations += s.evaluations;
+      if (s.cancelled || s.timed_out) return finish(s.p, r, s);
+      OptimizeResult candidate = r;
+      verify(s.p, candidate);
+      if (candidate.feasible) r = candidate, p = s.p, last = s;
+    }
+    // Polish on the verification grid itself, friction nearly exact then exact (the smoothed law
+    // underestimates |τ| where a joint's rate crosses zero: it matters when the motor template is
+    // active), so that the semi-infinite constraints hold between the search nodes.
+    for (const double eps : {kPolishSmoothing, 0.0}) {
+      if (r.feasible) break;
       EvaluationSettings fine = verification_settings(request);
-      fine.friction_smoothing = kPolishSmoothing;
+      fine.friction_smoothing = eps;
       const GaitEvaluator ev(request.robot, request.limits, fine);
       const StageResult polish = run_stage(ev, p, Problem::Mode::kFull, kSearchMargin, 5, kRefinementTrust);
       r.iterations += polish.evaluations;
@@ -488,11 +537,12 @@ struct Driver {
         p = polish.p;
         last = polish;
       }
+      if (polish.cancelled || polish.timed_out) return finish(p, r, last);
     }
     return finish(p, r, last);
   }
 
-  static constexpr int kMaxRefinements = 1;
+  static constexpr int kMarginRounds = 3;
   // Smoothing of the last polish: small enough that the exact law's verification agrees within
   // tolerance, large enough that SLSQP still sees a differentiable problem.
   static constexpr double kPolishSmoothing = 0.005;
