@@ -43,8 +43,17 @@ double chebyshev_series(const Eigen::VectorXd& c, double x) {
 }
 
 Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c) {
+  Eigen::VectorXd out(c.size() + 1);
+  chebyshev_integral(c, out);
+  return out;
+}
+
+SignSplitQuadrature::SignSplitQuadrature(const ChebyshevRule& rule)
+    : rule_(&rule), coefficients_(rule.nodes()), antiderivative_(rule.nodes() + 1) {}
+
+void chebyshev_integral(const Eigen::VectorXd& c, Eigen::VectorXd& out) {
   const Eigen::Index n = c.size();
-  Eigen::VectorXd out = Eigen::VectorXd::Zero(n + 1);
+  out.setZero();
   // ∫T0 = T1, ∫T1 = T2/4, ∫Tj = (T_{j+1}/(j+1) - T_{j-1}/(j-1))/2
   for (Eigen::Index j = 0; j < n; ++j) {
     if (j == 0) {
@@ -57,7 +66,6 @@ Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c) {
     }
   }
   out[0] -= chebyshev_series(out, 1.0);  // vanish at x = +1
-  return out;
 }
 
 }  // namespace gaitsynth

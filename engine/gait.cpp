@@ -1,6 +1,7 @@
 #include "engine/gait.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -29,9 +30,17 @@ struct NodeBuffers {
   }
 };
 
+// Buffers of the exact-friction criterion (sign-split quadrature), values only.
+struct CoulombBuffers {
+  std::array<Eigen::VectorXd, 4> ss_cross, ds_cross;          // 2 Γs τ_smooth per node, in x
+  std::array<std::vector<signed char>, 4> ss_sign, ds_sign;   // sign(ω) per node
+  std::optional<SignSplitQuadrature> ss_quad, ds_quad;
+};
+
 struct EvaluationScratch {
   NodeBuffers<double> values;
   NodeBuffers<AD> duals;
+  CoulombBuffers coulomb;
 };
 
 namespace {
@@ -88,6 +97,41 @@ struct GaitEvaluator::Work {
     }
   }
 
+  // Stores the sign term of node k (scaled by `jac`, the dt/dx of the phase) and returns the
+  // smooth rest of τ_mᵀτ_m·jac.
+  double split_node(std::array<Eigen::VectorXd, 4>& cross, std::array<std::vector<signed char>, 4>& sign, int k,
+                    const detail::NodeState<double>& st, double jac) const {
+    const ModelConstants& m = ev.model_;
+    double smooth = 0;
+    for (int j = 0; j < 4; ++j) {
+      const double w = st.omega[j];
+      const signed char sg = w > 0 ? 1 : (w < 0 ? -1 : 0);
+      const double gs = m.coulomb[j];
+      const double tau_smooth = st.tau_motor[j] - gs * sg;
+      cross[j][k] = 2.0 * gs * tau_smooth * jac;
+      sign[j][k] = sg;
+      smooth += (tau_smooth * tau_smooth + gs * gs) * jac;
+    }
+    return smooth;
+  }
+
+  // A function with the sign of joint j's rate in SS at Chebyshev coordinate x: ω = −(dδ/ds)·α̇/Δα
+  // with α̇/Δα > 0, δ the paper's joint variable (δ1, δ2, δ2 − δ3, δ4).
+  static double ss_rate_sign(const detail::GaitShape<double>& g, int j, double x) {
+    const double s = 0.5 * (1.0 - x);
+    double v, d1, d2, slope;
+    if (j == 2) {
+      double v3, d13, d23;
+      g.ss_delta[1].eval(s, v, d1, d2);
+      g.ss_delta[2].eval(s, v3, d13, d23);
+      slope = d1 - d13;
+    } else {
+      g.ss_delta[j == 3 ? 3 : j].eval(s, v, d1, d2);
+      slope = d1;
+    }
+    return -slope;
+  }
+
   // Γmax(|ω|) of the template polyline, differentiable inside each segment.
   S max_torque(const S& abs_rate) const {
     const auto& t = ev.limits_.torque_template;
@@ -133,6 +177,13 @@ struct GaitEvaluator::Work {
     const S sigma_iss = buf.f[0] * g.alpha_dot_iss;
     const S sigma_iss2 = sigma_iss * sigma_iss;
     S ss_time = S(0), ss_cost = S(0), alpha_dot_end = S(0);
+    // Exact Coulomb law (values only): τ_m² = τ_s² + 2Γs τ_s sign(ω) + Γs², with τ_s smooth; the
+    // sign term is integrated piecewise between the zero crossings of ω (spectral accuracy instead
+    // of the first order of a quadrature across the jumps).
+    constexpr bool is_value = std::is_same_v<S, double>;
+    const bool split = is_value && set.coulomb_friction && set.friction_smoothing == 0;
+    CoulombBuffers& cb = out.scratch->coulomb;
+    double smooth_cost = 0;
     detail::NodeState<S> st;
     for (int k = 0; k < nss; ++k) {
       // Φ(α_k) = −2 g ∫_{α_iss}^{α_k} M x_G f dα  (12), spectral cumulative quadrature
@@ -152,6 +203,8 @@ struct GaitEvaluator::Work {
       ss_time += w * half / (-alpha_dot);
       ss_cost += w * half * st.tau_motor.squaredNorm() / (-alpha_dot);
       if (k == nss - 1) alpha_dot_end = alpha_dot;
+      if constexpr (is_value)
+        if (split) smooth_cost += w * split_node(cb.ss_cross, cb.ss_sign, k, st, half / (-alpha_dot));
 
       motor_rows(k, st);
       put(ev.first_row(kNormalForceSs) + k, (lim.min_normal_force - st.R1[1]) / weight);
@@ -165,6 +218,16 @@ struct GaitEvaluator::Work {
         const double ymax = lim.swing_clearance;
         const double scale = ymax > 0 ? ymax : 0.01;
         put(ev.first_row(kSwingClearance) + k - 1, (ymax * (1.0 - x * x / (g.d * g.d)) - y) / scale);
+      }
+    }
+
+    if constexpr (is_value) {
+      if (split) {
+        ss_cost = smooth_cost;
+        for (int j = 0; j < 4; ++j)
+          ss_cost += cb.ss_quad->integrate(cb.ss_cross[j], cb.ss_sign[j].data(),
+                                           [&](double x) { return ss_rate_sign(g, j, x); });
+        smooth_cost = 0;
       }
     }
 
@@ -182,6 +245,8 @@ struct GaitEvaluator::Work {
       put(ev.first_row(kMonotonicDs) + k, st.alpha_dot + lim.min_alpha_rate);  // (17)
       detail::ds_dynamics(m, lim, set, g.d, st);
       ds_cost += (0.5 * rd.weights()[k]) * g.T_ds * st.tau_motor.squaredNorm();
+      if constexpr (is_value)
+        if (split) smooth_cost += rd.weights()[k] * split_node(cb.ds_cross, cb.ds_sign, k, st, 0.5 * g.T_ds);
       motor_rows(nss + k, st);
       const int nf = ev.first_row(kNormalForceDs) + 2 * k;
       put(nf, (lim.min_normal_force - st.R1[1]) / weight);
@@ -192,6 +257,20 @@ struct GaitEvaluator::Work {
       put(fc + 1, (-st.R1[0] - mu * st.R1[1]) / weight);
       put(fc + 2, (st.R2[0] - mu * st.R2[1]) / weight);
       put(fc + 3, (-st.R2[0] - mu * st.R2[1]) / weight);
+    }
+
+    if constexpr (is_value) {
+      if (split) {
+        ds_cost = smooth_cost;
+        for (int j = 0; j < 4; ++j)
+          ds_cost += cb.ds_quad->integrate(cb.ds_cross[j], cb.ds_sign[j].data(), [&](double x) {
+            detail::NodeState<double> s2;
+            Vec5<double> q2;
+            double reach2;
+            detail::ds_kinematics(m, lim, g, g.T_ds * 0.5 * (1.0 - x), s2, q2, reach2);
+            return (m.B.row(j) * s2.thd)(0);
+          });
+      }
     }
 
     // ---- equalities, durations, criterion (22), (24) --------------------------------------------
@@ -250,6 +329,15 @@ Evaluation GaitEvaluator::make_evaluation() const {
   e.scratch = std::make_shared<EvaluationScratch>();
   e.scratch->values.resize(ss_rule_.nodes());
   e.scratch->duals.resize(ss_rule_.nodes());
+  CoulombBuffers& cb = e.scratch->coulomb;
+  for (int j = 0; j < 4; ++j) {
+    cb.ss_cross[j] = Eigen::VectorXd::Zero(ss_rule_.nodes());
+    cb.ds_cross[j] = Eigen::VectorXd::Zero(ds_rule_.nodes());
+    cb.ss_sign[j].assign(ss_rule_.nodes(), 0);
+    cb.ds_sign[j].assign(ds_rule_.nodes(), 0);
+  }
+  cb.ss_quad.emplace(ss_rule_);
+  cb.ds_quad.emplace(ds_rule_);
   return e;
 }
 
