@@ -1,0 +1,107 @@
+// Requests outside the limits are refused with a message naming the field and its range.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "render/render.hpp"
+#include "tests/render/synthetic_trajectory.hpp"
+
+namespace gaitsynth::render {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::synthetic_trajectory;
+
+template <typename F>
+FieldError field_error(F f) {
+  try {
+    f();
+  } catch (const FieldError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no FieldError thrown";
+  return FieldError("", "");
+}
+
+RenderOptions sized(int width, int height) {
+  RenderOptions o;
+  o.width = width;
+  o.height = height;
+  return o;
+}
+
+TEST(Limits, RejectOutOfRangeSizes) {
+  const auto traj = synthetic_trajectory();
+  for (const auto& [w, h, field] : std::vector<std::tuple<int, int, std::string>>{{0, 480, "width"},
+                                                                                  {31, 480, "width"},
+                                                                                  {4097, 480, "width"},
+                                                                                  {-640, 480, "width"},
+                                                                                  {640, 0, "height"},
+                                                                                  {640, 20, "height"},
+                                                                                  {640, 5000, "height"}}) {
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+    const RenderOptions o = sized(w, h);
+    const FieldError e = field_error([&] { validate(o); });
+    EXPECT_EQ(e.field(), field);
+    EXPECT_THAT(e.what(), HasSubstr("out of range [32, 4096] px"));
+    // every entry point checks before drawing
+    EXPECT_THROW(render_frame_png(traj, 0, o), FieldError);
+    EXPECT_THROW(render_gif(traj, o), FieldError);
+    EXPECT_THROW(render_plot_png("alpha", traj, o), FieldError);
+  }
+  // each side in range, but too many pixels in all
+  const FieldError e = field_error([] { validate(sized(4096, 4096)); });
+  EXPECT_EQ(e.field(), "width");
+  EXPECT_THAT(e.what(), HasSubstr("more than the limit"));
+  EXPECT_NO_THROW(validate(sized(32, 32)));
+  EXPECT_NO_THROW(validate(sized(3840, 2160)));
+}
+
+TEST(Limits, RejectAFrameIntervalOutsideGifDelays) {
+  RenderOptions o;
+  o.frame_interval = 0.01;
+  EXPECT_EQ(field_error([&] { validate(o); }).field(), "frame_interval");
+  o.frame_interval = 2.0;
+  EXPECT_EQ(field_error([&] { validate(o); }).field(), "frame_interval");
+}
+
+TEST(Limits, RejectTooManyGifPixelsBeforeDrawing) {
+  const GaitScene scene = gait_scene_from_json(synthetic_trajectory());
+  RenderOptions o = sized(3840, 2160);
+  o.frame_interval = 0.03;  // 40 frames of 8.3 Mpx: over 250 Mpx
+  const FieldError e = field_error([&] { gif_frames(scene, o); });
+  EXPECT_EQ(e.field(), "frames");
+  EXPECT_THAT(e.what(), HasSubstr("exceed the limit"));
+}
+
+TEST(Limits, RejectAFrameIndexOutOfRange) {
+  const auto traj = synthetic_trajectory();
+  const std::size_t n = frame_count(traj);
+  EXPECT_EQ(n, traj["samples"].size());
+  const FieldError e = field_error([&] { render_frame_png(traj, n, RenderOptions{}); });
+  EXPECT_EQ(e.field(), "frame");
+  EXPECT_THAT(e.what(), HasSubstr("[0, " + std::to_string(n - 1) + "]"));
+}
+
+TEST(Limits, RejectAnInvalidTemplate) {
+  RenderOptions o;
+  o.limits.torque_template = {{1, 140}};
+  EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.torque_template[0]");
+  o.limits.torque_template = {{0, 140}, {0, 100}};
+  EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.torque_template[1]");
+  o.limits.torque_template = {{0, 140}};
+  o.limits.max_joint_rate = 0;
+  EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.max_joint_rate");
+}
+
+TEST(Limits, OptionFieldsDocumentTheRanges) {
+  const auto& fields = option_fields();
+  ASSERT_EQ(fields.size(), 3u);
+  EXPECT_EQ(fields[0].name, "width");
+  EXPECT_EQ(fields[0].min, kMinImageSize);
+  EXPECT_EQ(fields[0].max, kMaxImageSize);
+  EXPECT_EQ(fields[2].name, "frame_interval");
+  EXPECT_EQ(fields[2].unit, "s");
+}
+
+}  // namespace
+}  // namespace gaitsynth::render
