@@ -48,9 +48,6 @@ Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c) {
   return out;
 }
 
-SignSplitQuadrature::SignSplitQuadrature(const ChebyshevRule& rule)
-    : rule_(&rule), coefficients_(rule.nodes()), antiderivative_(rule.nodes() + 1) {}
-
 void chebyshev_integral(const Eigen::VectorXd& c, Eigen::VectorXd& out) {
   const Eigen::Index n = c.size();
   out.setZero();

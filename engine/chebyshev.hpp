@@ -34,42 +34,33 @@ Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c);
 // The same into `out`, which must already have c.size() + 1 entries (no allocation).
 void chebyshev_integral(const Eigen::VectorXd& c, Eigen::VectorXd& out);
 
-// ∫_{-1}^{1} a(x) sign(ω(x)) dx for a smooth a given at the nodes of `rule` and a rate ω whose sign
-// is known at the nodes and that can be evaluated anywhere: the integral of the interpolant of a
-// is split at the zero crossings of ω (bisection between nodes whose signs differ), so that a
-// Coulomb friction term integrates with the accuracy of a smooth one. Buffers are preallocated.
-class SignSplitQuadrature {
- public:
-  explicit SignSplitQuadrature(const ChebyshevRule& rule);
-
-  template <class Rate>
-  double integrate(const Eigen::VectorXd& a, const signed char* sign, Rate&& rate) {
-    coefficients_.noalias() = rule_->to_coefficients() * a;
-    chebyshev_integral(coefficients_, antiderivative_);
-    const Eigen::VectorXd& x = rule_->x();
-    const int n = rule_->nodes();
-    auto A = [&](double t) { return chebyshev_series(antiderivative_, t); };
-    int k0 = 0;
-    while (k0 < n - 1 && sign[k0] == 0) ++k0;
-    double s = sign[k0] >= 0 ? 1.0 : -1.0, start = 1.0, total = 0;
-    for (int k = k0; k + 1 < n; ++k) {
-      if (sign[k + 1] == 0 || (sign[k + 1] > 0) == (s > 0)) continue;
-      double hi = x[k], lo = x[k + 1];  // rate has sign s at hi, −s at lo
-      for (int it = 0; it < 52; ++it) {
-        const double mid = 0.5 * (hi + lo);
-        ((rate(mid) > 0) == (s > 0) ? hi : lo) = mid;
-      }
-      const double root = 0.5 * (hi + lo);
-      total += s * (A(start) - A(root));
-      start = root;
-      s = -s;
-    }
-    return total + s * (A(start) - A(-1.0));
+// Templated twins (double or AutoDiff coefficients and abscissa), on raw arrays so that nothing
+// is allocated: Clenshaw's recurrence, and the antiderivative vanishing at +1 (out has n + 1).
+template <class S, class X>
+S chebyshev_series(const S* c, int n, const X& x) {
+  S b1 = S(0), b2 = S(0);
+  for (int j = n - 1; j >= 1; --j) {
+    const S b0 = 2.0 * x * b1 - b2 + c[j];
+    b2 = b1;
+    b1 = b0;
   }
+  return x * b1 - b2 + c[0];
+}
 
- private:
-  const ChebyshevRule* rule_;
-  Eigen::VectorXd coefficients_, antiderivative_;
-};
+template <class S>
+void chebyshev_integral(const S* c, int n, S* out) {
+  for (int j = 0; j <= n; ++j) out[j] = S(0);
+  for (int j = 0; j < n; ++j) {
+    if (j == 0) {
+      out[1] += c[0];
+    } else if (j == 1) {
+      out[2] += c[1] / 4.0;
+    } else {
+      out[j + 1] += c[j] / (2.0 * (j + 1));
+      out[j - 1] -= c[j] / (2.0 * (j - 1));
+    }
+  }
+  out[0] -= chebyshev_series(out, n + 1, 1.0);
+}
 
 }  // namespace gaitsynth

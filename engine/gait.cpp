@@ -22,31 +22,36 @@ template <class S>
 struct NodeBuffers {
   std::vector<detail::SsGeometry<S>> geo;
   std::vector<S> f, f_prime, mass_xg;
-  void resize(int n) {
-    geo.resize(n);
-    f.assign(n, S(0));
-    f_prime.assign(n, S(0));
-    mass_xg.assign(n, S(0));
+  // exact Coulomb law: the sign term 2 Γs τ_smooth per node and joint (in the phase's x), sign(ω)
+  std::array<std::vector<S>, 4> ss_cross, ds_cross;
+  std::array<std::vector<signed char>, 4> ss_sign, ds_sign;
+  std::vector<S> coefficients, antiderivative;
+  void resize(int nss, int nds) {
+    geo.resize(nss);
+    f.assign(nss, S(0));
+    f_prime.assign(nss, S(0));
+    mass_xg.assign(nss, S(0));
+    for (int j = 0; j < 4; ++j) {
+      ss_cross[j].assign(nss, S(0));
+      ds_cross[j].assign(nds, S(0));
+      ss_sign[j].assign(nss, 0);
+      ds_sign[j].assign(nds, 0);
+    }
+    coefficients.assign(std::max(nss, nds), S(0));
+    antiderivative.assign(std::max(nss, nds) + 1, S(0));
   }
-};
-
-// Buffers of the exact-friction criterion (sign-split quadrature), values only.
-struct CoulombBuffers {
-  std::array<Eigen::VectorXd, 4> ss_cross, ds_cross;          // 2 Γs τ_smooth per node, in x
-  std::array<std::vector<signed char>, 4> ss_sign, ds_sign;   // sign(ω) per node
-  std::optional<SignSplitQuadrature> ss_quad, ds_quad;
 };
 
 struct EvaluationScratch {
   NodeBuffers<double> values;
   NodeBuffers<AD> duals;
-  CoulombBuffers coulomb;
 };
 
 namespace {
 
 constexpr double kAlphaOrderMargin = 0.01;  // rad: each phase sweeps at least this much α
 constexpr double kFMinFraction = 0.05;      // f ≥ 5 % of M·L² (19)
+constexpr double kMinDsDuration = 1e-3;     // s: a double support, however short, lasts
 
 const char* const kJointNames[4] = {"leg1_knee", "leg1_hip", "leg2_hip", "leg2_knee"};
 const char* const kStopNames[4] = {"delta1", "delta2", "delta2_minus_delta3", "delta4"};
@@ -59,6 +64,12 @@ struct GaitEvaluator::Work {
   const GaitEvaluator& ev;
   NodeBuffers<S>& buf;
   Evaluation& out;
+
+  static Parameters values_of(const Eigen::Matrix<S, kParameterCount, 1>& p) {
+    Parameters v;
+    for (int i = 0; i < kParameterCount; ++i) v[i] = val(p[i]);
+    return v;
+  }
 
   void put(int row, const S& v) {
     if constexpr (std::is_same_v<S, double>) {
@@ -99,15 +110,15 @@ struct GaitEvaluator::Work {
 
   // Stores the sign term of node k (scaled by `jac`, the dt/dx of the phase) and returns the
   // smooth rest of τ_mᵀτ_m·jac.
-  double split_node(std::array<Eigen::VectorXd, 4>& cross, std::array<std::vector<signed char>, 4>& sign, int k,
-                    const detail::NodeState<double>& st, double jac) const {
+  S split_node(std::array<std::vector<S>, 4>& cross, std::array<std::vector<signed char>, 4>& sign, int k,
+               const detail::NodeState<S>& st, const S& jac) const {
     const ModelConstants& m = ev.model_;
-    double smooth = 0;
+    S smooth = S(0);
     for (int j = 0; j < 4; ++j) {
-      const double w = st.omega[j];
+      const double w = val(st.omega[j]);
       const signed char sg = w > 0 ? 1 : (w < 0 ? -1 : 0);
       const double gs = m.coulomb[j];
-      const double tau_smooth = st.tau_motor[j] - gs * sg;
+      const S tau_smooth = st.tau_motor[j] - gs * sg;
       cross[j][k] = 2.0 * gs * tau_smooth * jac;
       sign[j][k] = sg;
       smooth += (tau_smooth * tau_smooth + gs * gs) * jac;
@@ -115,21 +126,57 @@ struct GaitEvaluator::Work {
     return smooth;
   }
 
-  // A function with the sign of joint j's rate in SS at Chebyshev coordinate x: ω = −(dδ/ds)·α̇/Δα
-  // with α̇/Δα > 0, δ the paper's joint variable (δ1, δ2, δ2 − δ3, δ4).
-  static double ss_rate_sign(const detail::GaitShape<double>& g, int j, double x) {
-    const double s = 0.5 * (1.0 - x);
-    double v, d1, d2, slope;
-    if (j == 2) {
-      double v3, d13, d23;
-      g.ss_delta[1].eval(s, v, d1, d2);
-      g.ss_delta[2].eval(s, v3, d13, d23);
-      slope = d1 - d13;
-    } else {
-      g.ss_delta[j == 3 ? 3 : j].eval(s, v, d1, d2);
-      slope = d1;
+  // ∫_{-1}^{1} a(x) sign(ω(x)) dx: the Chebyshev interpolant of a integrated piece by piece between
+  // the zero crossings of ω, located by bisection of `rate` (values) between nodes whose signs
+  // differ. `root(x)` returns the crossing as a function of p (a Newton step of ω = 0 in S), so the
+  // gradient includes the crossings' motion.
+  template <class Rate, class Root>
+  S split_integral(const ChebyshevRule& rule, const std::vector<S>& a, const std::vector<signed char>& sign,
+                   Rate&& rate, Root&& root) {
+    const int n = rule.nodes();
+    S* c = buf.coefficients.data();
+    S* anti = buf.antiderivative.data();
+    for (int i = 0; i < n; ++i) {
+      S v = S(0);
+      for (int k = 0; k < n; ++k) v += rule.to_coefficients()(i, k) * a[k];
+      c[i] = v;
     }
-    return -slope;
+    chebyshev_integral(c, n, anti);
+    auto A = [&](const auto& x) { return chebyshev_series(anti, n + 1, x); };
+    const Eigen::VectorXd& x = rule.x();
+    int k0 = 0;
+    while (k0 < n - 1 && sign[k0] == 0) ++k0;
+    double s = sign[k0] >= 0 ? 1.0 : -1.0;
+    S start = S(1.0), total = S(0);
+    for (int k = k0; k + 1 < n; ++k) {
+      if (sign[k + 1] == 0 || (sign[k + 1] > 0) == (s > 0)) continue;
+      double hi = x[k], lo = x[k + 1];  // rate has sign s at hi, −s at lo
+      for (int it = 0; it < 52; ++it) {
+        const double mid = 0.5 * (hi + lo);
+        ((rate(mid) > 0) == (s > 0) ? hi : lo) = mid;
+      }
+      const S crossing = root(0.5 * (hi + lo));
+      total += s * (A(start) - A(crossing));
+      start = crossing;
+      s = -s;
+    }
+    return total + s * (A(start) - A(-1.0));
+  }
+
+  // Joint j's SS rate has the sign of −dδ/ds (ω = −(dδ/ds)·α̇/Δα with α̇/Δα > 0), δ the paper's
+  // joint variable (δ1, δ2, δ2 − δ3, δ4); returns −dδ/ds and its s-derivative.
+  template <class T>
+  static T ss_rate_sign(const detail::GaitShape<T>& g, int j, double s, double* ds = nullptr) {
+    T v, d1, d2;
+    g.ss_delta[j == 2 ? 1 : j].eval(s, v, d1, d2);
+    if (j == 2) {
+      T v3, d13, d23;
+      g.ss_delta[2].eval(s, v3, d13, d23);
+      d1 -= d13;
+      d2 -= d23;
+    }
+    if (ds) *ds = -val(d2);
+    return -d1;
   }
 
   // Γmax(|ω|) of the template polyline, differentiable inside each segment.
@@ -162,6 +209,7 @@ struct GaitEvaluator::Work {
     put(ev.first_row(kReachConfigurations) + 2, g.reach_int);
     put(ev.first_row(kAlphaOrder) + 0, g.alpha_fss - g.alpha_iss + kAlphaOrderMargin);
     put(ev.first_row(kAlphaOrder) + 1, g.alpha_fds - g.alpha_ids + kAlphaOrderMargin);
+    put(ev.first_row(kDsDuration), (kMinDsDuration - p[kDoubleSupportDuration]) / 0.1);
 
     // ---- single support: geometry at the Chebyshev nodes in α --------------------------------
     const ChebyshevRule& rs = ev.ss_rule_;
@@ -180,10 +228,8 @@ struct GaitEvaluator::Work {
     // Exact Coulomb law (values only): τ_m² = τ_s² + 2Γs τ_s sign(ω) + Γs², with τ_s smooth; the
     // sign term is integrated piecewise between the zero crossings of ω (spectral accuracy instead
     // of the first order of a quadrature across the jumps).
-    constexpr bool is_value = std::is_same_v<S, double>;
-    const bool split = is_value && set.coulomb_friction && set.friction_smoothing == 0;
-    CoulombBuffers& cb = out.scratch->coulomb;
-    double smooth_cost = 0;
+    const bool split = set.coulomb_friction && set.friction_smoothing == 0;
+    S smooth_cost = S(0);
     detail::NodeState<S> st;
     for (int k = 0; k < nss; ++k) {
       // Φ(α_k) = −2 g ∫_{α_iss}^{α_k} M x_G f dα  (12), spectral cumulative quadrature
@@ -203,8 +249,7 @@ struct GaitEvaluator::Work {
       ss_time += w * half / (-alpha_dot);
       ss_cost += w * half * st.tau_motor.squaredNorm() / (-alpha_dot);
       if (k == nss - 1) alpha_dot_end = alpha_dot;
-      if constexpr (is_value)
-        if (split) smooth_cost += w * split_node(cb.ss_cross, cb.ss_sign, k, st, half / (-alpha_dot));
+      if (split) smooth_cost += w * split_node(buf.ss_cross, buf.ss_sign, k, st, S(half / (-alpha_dot)));
 
       motor_rows(k, st);
       put(ev.first_row(kNormalForceSs) + k, (lim.min_normal_force - st.R1[1]) / weight);
@@ -221,14 +266,21 @@ struct GaitEvaluator::Work {
       }
     }
 
-    if constexpr (is_value) {
-      if (split) {
-        ss_cost = smooth_cost;
-        for (int j = 0; j < 4; ++j)
-          ss_cost += cb.ss_quad->integrate(cb.ss_cross[j], cb.ss_sign[j].data(),
-                                           [&](double x) { return ss_rate_sign(g, j, x); });
-        smooth_cost = 0;
+    if (split) {
+      // crossings located on the values, moved with p by one Newton step on ω = 0
+      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p));
+      ss_cost = smooth_cost;
+      for (int j = 0; j < 4; ++j) {
+        ss_cost += split_integral(
+            rs, buf.ss_cross[j], buf.ss_sign[j], [&](double x) { return ss_rate_sign(gv, j, 0.5 * (1.0 - x)); },
+            [&](double x) {
+              const double s = 0.5 * (1.0 - x);
+              double slope;
+              const S rate = ss_rate_sign(g, j, s, &slope);
+              return S(1.0 - 2.0 * (s - rate / slope));
+            });
       }
+      smooth_cost = S(0);
     }
 
     // ---- double support: Chebyshev nodes in time -----------------------------------------------
@@ -245,8 +297,7 @@ struct GaitEvaluator::Work {
       put(ev.first_row(kMonotonicDs) + k, st.alpha_dot + lim.min_alpha_rate);  // (17)
       detail::ds_dynamics(m, lim, set, g.d, st);
       ds_cost += (0.5 * rd.weights()[k]) * g.T_ds * st.tau_motor.squaredNorm();
-      if constexpr (is_value)
-        if (split) smooth_cost += rd.weights()[k] * split_node(cb.ds_cross, cb.ds_sign, k, st, 0.5 * g.T_ds);
+      if (split) smooth_cost += rd.weights()[k] * split_node(buf.ds_cross, buf.ds_sign, k, st, S(0.5 * g.T_ds));
       motor_rows(nss + k, st);
       const int nf = ev.first_row(kNormalForceDs) + 2 * k;
       put(nf, (lim.min_normal_force - st.R1[1]) / weight);
@@ -259,17 +310,30 @@ struct GaitEvaluator::Work {
       put(fc + 3, (-st.R2[0] - mu * st.R2[1]) / weight);
     }
 
-    if constexpr (is_value) {
-      if (split) {
-        ds_cost = smooth_cost;
-        for (int j = 0; j < 4; ++j)
-          ds_cost += cb.ds_quad->integrate(cb.ds_cross[j], cb.ds_sign[j].data(), [&](double x) {
-            detail::NodeState<double> s2;
-            Vec5<double> q2;
-            double reach2;
-            detail::ds_kinematics(m, lim, g, g.T_ds * 0.5 * (1.0 - x), s2, q2, reach2);
-            return (m.B.row(j) * s2.thd)(0);
-          });
+    if (split) {
+      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p));
+      auto rate_value = [&](int j, double x) {
+        detail::NodeState<double> s2;
+        Vec5<double> q2;
+        double reach2;
+        detail::ds_kinematics(m, lim, gv, gv.T_ds * 0.5 * (1.0 - x), s2, q2, reach2);
+        return (m.B.row(j) * s2.thd)(0);
+      };
+      ds_cost = smooth_cost;
+      for (int j = 0; j < 4; ++j) {
+        ds_cost += split_integral(
+            rd, buf.ds_cross[j], buf.ds_sign[j], [&](double x) { return rate_value(j, x); },
+            [&](double x) {
+              detail::NodeState<S> s2;
+              Vec5<S> q2;
+              S reach2;
+              detail::ds_kinematics(m, lim, g, S(g.T_ds * (0.5 * (1.0 - x))), s2, q2, reach2);
+              S rate = S(0);
+              for (int i = 0; i < 5; ++i) rate += m.B(j, i) * s2.thd[i];
+              const double h = 1e-6;
+              const double slope = (rate_value(j, x + h) - rate_value(j, x - h)) / (2 * h);
+              return S(x - rate / slope);
+            });
       }
     }
 
@@ -302,6 +366,7 @@ GaitEvaluator::GaitEvaluator(const Robot& robot, const Limits& limits, const Eva
   };
   add("reach.configurations", 0, 3);
   add("alpha_order", 0, 2);
+  add("double_support_duration", 0, 1);
   add("reach.double_support", 1, nds);
   for (const char* s : kStopNames) add(std::string("joint_stop.single_support.") + s, 2, 2 * nss);
   for (const char* s : kStopNames) add(std::string("joint_stop.double_support.") + s, 2, 2 * nds);
@@ -327,17 +392,8 @@ Evaluation GaitEvaluator::make_evaluation() const {
   e.jacobian.setZero(layout_.rows, kParameterCount);
   e.criterion_gradient.setZero();
   e.scratch = std::make_shared<EvaluationScratch>();
-  e.scratch->values.resize(ss_rule_.nodes());
-  e.scratch->duals.resize(ss_rule_.nodes());
-  CoulombBuffers& cb = e.scratch->coulomb;
-  for (int j = 0; j < 4; ++j) {
-    cb.ss_cross[j] = Eigen::VectorXd::Zero(ss_rule_.nodes());
-    cb.ds_cross[j] = Eigen::VectorXd::Zero(ds_rule_.nodes());
-    cb.ss_sign[j].assign(ss_rule_.nodes(), 0);
-    cb.ds_sign[j].assign(ds_rule_.nodes(), 0);
-  }
-  cb.ss_quad.emplace(ss_rule_);
-  cb.ds_quad.emplace(ds_rule_);
+  e.scratch->values.resize(ss_rule_.nodes(), ds_rule_.nodes());
+  e.scratch->duals.resize(ss_rule_.nodes(), ds_rule_.nodes());
   return e;
 }
 

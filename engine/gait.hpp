@@ -13,7 +13,7 @@
 // - Swing-foot clearance: y(α) ≥ y_max (1 − x²/d²), x measured from the stance foot.
 // - θ (the trunk parameters) is the torso's absolute angle, SPEC `angles.torso` (π/2 upright).
 // - Levels: 0 configurations exist (reach of the three configurations, α decreasing over each
-//   phase); 1 reach along DS; 2 joint stops everywhere; 3 α̇ < 0 along DS (17); 4 f > 0 (19) and
+//   phase, T_ds ≥ 1 ms); 1 reach along DS; 2 joint stops everywhere; 3 α̇ < 0 along DS (17); 4 f > 0 (19) and
 //   α̇ < 0 along SS (18); 5 the rest: motor template and joint rates (20), normal forces and
 //   friction cones (21), swing clearance, speed (22) and the SS end velocity equality.
 // Semi-infinite constraints are one row per quadrature node (Chebyshev–Lobatto), smooth in p.
@@ -116,7 +116,7 @@ class GaitEvaluator {
 
   // Row indices of the groups, in layout order (see gait.cpp for the list).
   enum Group {
-    kReachConfigurations, kAlphaOrder, kReachDoubleSupport,
+    kReachConfigurations, kAlphaOrder, kDsDuration, kReachDoubleSupport,
     kStopsSsDelta1, kStopsSsDelta2, kStopsSsSwingHip, kStopsSsDelta4,
     kStopsDsDelta1, kStopsDsDelta2, kStopsDsSwingHip, kStopsDsDelta4,
     kMonotonicDs, kFPositiveSs, kMonotonicSs,

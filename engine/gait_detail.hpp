@@ -65,6 +65,14 @@ Poly<S, 5> hermite_with_midpoint(const S& p0, const S& m0, const S& p1, const S&
   return Poly<S, 5>{{h.c[0], h.c[1], h.c[2] + k, h.c[3] - 2.0 * k, k}};
 }
 
+// atan2(y, x) with the derivative of the same fixed size: Eigen's AutoDiff atan2 returns a
+// dynamic-size derivative vector, one heap allocation per call.
+inline double angle_of(double y, double x) { return std::atan2(y, x); }
+inline AD angle_of(const AD& y, const AD& x) {
+  const double r2 = x.value() * x.value() + y.value() * y.value();
+  return AD(std::atan2(y.value(), x.value()), (y.derivatives() * x.value() - x.derivatives() * y.value()) / r2);
+}
+
 // Inverse geometry of a leg: femur (hip→knee) and tibia (knee→foot) angles reaching `foot`
 // from `hip`, knee on the +x side of the hip–foot line. `reach` = D/D_max − 1 (≤ 0 when
 // reachable, (16)); beyond reach the distance is clamped so that every value stays finite.
@@ -76,9 +84,11 @@ struct LegAngles {
 template <class S>
 LegAngles<S> solve_leg(const Vec2<S>& hip, const Vec2<S>& foot, double femur, double tibia, double margin) {
   using std::acos;
-  using std::atan2;
   using std::sqrt;
-  const Vec2<S> v = foot - hip;
+  Vec2<S> v = foot - hip;
+  // Foot on the hip: √ and atan2 have no derivative at 0 (AutoDiff gives NaN); a constant
+  // stand-in direction keeps values and gradients finite.
+  if (val(v.squaredNorm()) < 1e-24) v = Vec2<S>(S(0), S(-1e-12));
   const S distance = sqrt(v.squaredNorm());
   const double d_max = (femur + tibia) * (1.0 - margin);
   LegAngles<S> out;
@@ -88,14 +98,14 @@ LegAngles<S> solve_leg(const Vec2<S>& hip, const Vec2<S>& foot, double femur, do
   S d = distance;
   if (val(d) > d_hi) d = S(d_hi);
   if (val(d) < d_lo) d = S(d_lo);
-  const S beta = atan2(v[1], v[0]);
+  const S beta = angle_of(v[1], v[0]);
   S cos_gamma = (femur * femur + d * d - tibia * tibia) / (2.0 * femur * d);
   if (val(cos_gamma) > 1.0) cos_gamma = S(1.0);
   if (val(cos_gamma) < -1.0) cos_gamma = S(-1.0);
   out.femur = beta + acos(cos_gamma);
   const Vec2<S> knee = hip + femur * unit(out.femur);
   const Vec2<S> shank = foot - knee;
-  out.tibia = atan2(shank[1], shank[0]);
+  out.tibia = angle_of(shank[1], shank[0]);
   return out;
 }
 
