@@ -368,12 +368,15 @@ json solver_to_json(const SolverOptions& s) {
           {"seed", s.seed},
           {"friction_smoothing", s.friction_smoothing},
           {"ss_intervals", s.ss_intervals},
-          {"ds_intervals", s.ds_intervals}};
+          {"ds_intervals", s.ds_intervals},
+          {"verify_ss_intervals", s.verify_ss_intervals},
+          {"verify_ds_intervals", s.verify_ds_intervals}};
 }
 
 SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const std::string& where) {
   reject_unknown_fields(doc, {"algorithm", "max_iterations", "time_limit_s", "multistart", "seed",
-                              "friction_smoothing", "ss_intervals", "ds_intervals"},
+                              "friction_smoothing", "ss_intervals", "ds_intervals", "verify_ss_intervals",
+                              "verify_ds_intervals"},
                         where);
   SolverOptions s = base;
   if (doc.contains("algorithm")) {
@@ -396,6 +399,11 @@ SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const
     if (s.ss_intervals % 2) throw DocumentError(join(where, "ss_intervals"), "must be even");
   }
   if (doc.contains("ds_intervals")) s.ds_intervals = static_cast<int>(integer("ds_intervals", 4, 64));
+  if (doc.contains("verify_ss_intervals")) {
+    s.verify_ss_intervals = static_cast<int>(integer("verify_ss_intervals", 16, 512));
+    if (s.verify_ss_intervals % 2) throw DocumentError(join(where, "verify_ss_intervals"), "must be even");
+  }
+  if (doc.contains("verify_ds_intervals")) s.verify_ds_intervals = static_cast<int>(integer("verify_ds_intervals", 8, 512));
   if (doc.contains("friction_smoothing")) {
     const json& f = doc["friction_smoothing"];
     const std::string path = join(where, "friction_smoothing");
