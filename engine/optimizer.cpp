@@ -20,14 +20,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Typical size of each parameter: the optimizer works on x = (p − p_start) / scale.
-const Parameters& parameter_scale() {
-  static const Parameters s = [] {
-    Parameters v;
-    v << 0.05, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1, 0.05;
-    return v;
-  }();
-  return s;
+// Typical size of each parameter around a point: the optimizer works on x = (p − p_start) / scale.
+// The two α̇ take the size of their own value (slow gaits have slow α̇: a fixed scale leaves
+// SLSQP badly conditioned there).
+Parameters parameter_scale(const Parameters& at) {
+  Parameters v;
+  v << 0.05, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1, 0.05;
+  for (int i : {kAlphaDotIss, kAlphaDotFss}) v[i] = std::clamp(std::abs(at[i]), 0.05, 0.5);
+  return v;
 }
 
 void parameter_bounds(const Robot& robot, Parameters& lo, Parameters& hi) {
@@ -56,7 +56,7 @@ class Problem {
 
   Problem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale,
           int max_level = 4)
-      : ev_(ev), e_(ev.make_evaluation()), origin_(origin), mode_(mode), margin_(margin), c_scale_(criterion_scale) {
+      : ev_(ev), e_(ev.make_evaluation()), origin_(origin), scale_(parameter_scale(origin)), mode_(mode), margin_(margin), c_scale_(criterion_scale) {
     for (const ConstraintGroup& g : ev.layout().groups) {
       if (mode == Mode::kReachLevels && g.level > max_level) continue;
       if (mode == Mode::kProject && !g.required_for_evaluation) continue;
@@ -112,12 +112,12 @@ class Problem {
 
   Parameters to_p(const double* x) const {
     Parameters p;
-    for (int i = 0; i < kParameterCount; ++i) p[i] = origin_[i] + parameter_scale()[i] * x[i];
+    for (int i = 0; i < kParameterCount; ++i) p[i] = origin_[i] + scale_[i] * x[i];
     return p;
   }
   std::vector<double> to_x(const Parameters& p) const {
     std::vector<double> x(kParameterCount);
-    for (int i = 0; i < kParameterCount; ++i) x[i] = (p[i] - origin_[i]) / parameter_scale()[i];
+    for (int i = 0; i < kParameterCount; ++i) x[i] = (p[i] - origin_[i]) / scale_[i];
     return x;
   }
 
@@ -168,7 +168,7 @@ class Problem {
     }
     const Evaluation& e = evaluate(x);
     if (grad)
-      for (int i = 0; i < kParameterCount; ++i) grad[i] = e.criterion_gradient[i] * parameter_scale()[i] / c_scale_;
+      for (int i = 0; i < kParameterCount; ++i) grad[i] = e.criterion_gradient[i] * scale_[i] / c_scale_;
     return e.criterion / c_scale_;
   }
 
@@ -181,7 +181,7 @@ class Problem {
       const int r = rows[k];
       result[k] = e.g[r] + (inequality ? row_margin_[r] : 0.0);
       if (grad)
-        for (int i = 0; i < kParameterCount; ++i) grad[k * kParameterCount + i] = e.jacobian(r, i) * parameter_scale()[i];
+        for (int i = 0; i < kParameterCount; ++i) grad[k * kParameterCount + i] = e.jacobian(r, i) * scale_[i];
     }
   }
 
@@ -251,7 +251,7 @@ class Problem {
 
   const GaitEvaluator& ev_;
   Evaluation e_;
-  Parameters origin_;
+  Parameters origin_, scale_;
   Mode mode_;
   double margin_, c_scale_;
   std::vector<double> row_margin_;
@@ -304,7 +304,7 @@ struct Driver {
       if (e0.defined) {
         double slope = 0;
         for (int i = 0; i < kParameterCount; ++i)
-          slope = std::max(slope, std::abs(e0.criterion_gradient[i] * parameter_scale()[i]));
+          slope = std::max(slope, std::abs(e0.criterion_gradient[i] * parameter_scale(start_p)[i]));
         c_scale = std::max(slope / kInitialSlope, 1e-6 * std::abs(e0.criterion) + 1e-12);
       }
     }
@@ -333,8 +333,8 @@ struct Driver {
 
     std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
     for (int i = 0; i < kParameterCount; ++i) {
-      xlo[i] = (lo[i] - start_p[i]) / parameter_scale()[i];
-      xhi[i] = (hi[i] - start_p[i]) / parameter_scale()[i];
+      xlo[i] = (lo[i] - start_p[i]) / parameter_scale(start_p)[i];
+      xhi[i] = (hi[i] - start_p[i]) / parameter_scale(start_p)[i];
       if (xlo[i] > 0) xlo[i] = 0;  // the start itself stays admissible
       if (xhi[i] < 0) xhi[i] = 0;
       if (trust > 0) xlo[i] = std::max(xlo[i], -trust), xhi[i] = std::min(xhi[i], trust);
@@ -626,21 +626,35 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
                                   const ProgressCallback& progress, const CancelToken* cancel) {
   std::vector<double> order(speeds);
   std::sort(order.begin(), order.end());
-  std::vector<OptimizeResult> out;
-  std::optional<Parameters> previous;
-  for (double v : order) {
+  std::vector<OptimizeResult> out(order.size());
+  if (order.empty()) return out;
+  // Start where walking is easiest (a moderate Froude speed, v/√(gL) ≈ 0.12) and warm-start outward
+  // in both directions, each point from its neighbour's optimum.
+  const double easiest = 0.12 * std::sqrt(base.robot.gravity * base.robot.leg_length());
+  size_t first = 0;
+  for (size_t i = 1; i < order.size(); ++i)
+    if (std::abs(order[i] - easiest) < std::abs(order[first] - easiest)) first = i;
+  auto solve = [&](size_t i, const std::optional<Parameters>& neighbour) {
     OptimizeRequest r = base;
-    r.speed = v;
-    if (previous) r.warm_start = previous;
+    r.speed = order[i];
+    r.warm_start = neighbour;
     OptimizeResult res = optimize(r, progress, cancel);
-    if (!res.feasible && previous) {  // the neighbour's gait did not carry over: start afresh
-      r.warm_start.reset();
+    if (!res.feasible && neighbour && !(cancel && cancel->is_cancelled())) {
+      r.warm_start.reset();  // the neighbour's gait did not carry over: start afresh
       OptimizeResult fresh = optimize(r, progress, cancel);
       if (better(fresh, res)) res = fresh;
     }
-    if (res.feasible) previous = res.parameters;
-    out.push_back(res);
-    if (cancel && cancel->is_cancelled()) break;
+    out[i] = res;
+    return res.feasible ? std::optional<Parameters>(res.parameters) : neighbour;
+  };
+  const std::optional<Parameters> middle = solve(first, base.warm_start);
+  std::optional<Parameters> previous = middle;
+  for (size_t i = first + 1; i < order.size() && !(cancel && cancel->is_cancelled()); ++i) previous = solve(i, previous);
+  previous = middle;
+  for (size_t i = first; i-- > 0 && !(cancel && cancel->is_cancelled());) previous = solve(i, previous);
+  if (cancel && cancel->is_cancelled()) {
+    for (OptimizeResult& r : out)
+      if (r.status.empty()) r.status = "cancelled";
   }
   return out;
 }
