@@ -107,7 +107,8 @@ file(GLOB EXTRA_TEST_SCRIPTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/scrip
 foreach(script ${EXTRA_TEST_SCRIPTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME script_${name} COMMAND bash ${script} $<TARGET_FILE:gaitsynth> ${PROJECT_SOURCE_DIR})
-  set_tests_properties(script_${name} PROPERTIES TIMEOUT 600)
+  # a script that cannot run here (a missing tool) prints SKIPPED and exits 0: report it as skipped
+  set_tests_properties(script_${name} PROPERTIES TIMEOUT 600 SKIP_REGULAR_EXPRESSION "SKIPPED")
 endforeach()
 
 # --- benchmarks --------------------------------------------------------------------------------------
