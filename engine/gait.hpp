@@ -33,6 +33,10 @@
 namespace gaitsynth {
 
 constexpr int kParameterCount = 18;
+
+// A constraint row counts as satisfied when value ≤ this (|value| for equalities), in the rows'
+// scaled units: 1.4 mN m of torque, 3 mN of force, 10 µrad, 10 µm/m.
+inline constexpr double kConstraintTolerance = 1e-5;
 using Parameters = Eigen::Matrix<double, kParameterCount, 1>;
 
 enum ParameterIndex {

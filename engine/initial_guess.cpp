@@ -112,8 +112,8 @@ Parameters perturbed_guess(const GaitEvaluator& ev, const Parameters& p, double 
   // A random start is only useful where the half step can be computed: draw again (a bounded
   // number of times, then smaller) until it is.
   Parameters q = p;
-  for (int attempt = 0; attempt < 60; ++attempt) {
-    const double s = size * std::pow(0.8, attempt / 10);
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    const double s = size * std::pow(0.7, attempt / 4);
     q = p;
     for (int i = 0; i < kParameterCount; ++i) q[i] += s * scale[i] * n(rng);
     q[kDoubleSupportDuration] = std::max(q[kDoubleSupportDuration], 0.01);

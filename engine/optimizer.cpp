@@ -454,7 +454,7 @@ struct Driver {
     if (r.feasible) r.limiting_constraint.clear();
   }
 
-  static constexpr double kFeasibilityTolerance = 1e-5;
+  static constexpr double kFeasibilityTolerance = kConstraintTolerance;
 
   OptimizeResult from_start(const Parameters& p0) {
     OptimizeResult r;

@@ -49,8 +49,7 @@ Limits limits_from_json(const json& doc, const Limits& base, const std::string& 
 json parameters_to_json(const Parameters& p);
 Parameters parameters_from_json(const json& doc, const std::string& where = "parameters");
 
-// Tolerance under which a constraint row counts as satisfied (value ≤ tol, |equality| ≤ tol).
-inline constexpr double kConstraintTolerance = 1e-5;
+using gaitsynth::kConstraintTolerance;
 
 // [{"name", "level", "value", "satisfied"}...] per constraint group (value = max over its rows).
 json constraints_to_json(const GaitEvaluator& evaluator, const Evaluation& evaluation);
