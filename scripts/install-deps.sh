@@ -1,10 +1,28 @@
 #!/usr/bin/env bash
 # Installs every Debian package gaitsynth needs to build, test and run.
-# Idempotent and non-interactive; the package list lives in scripts/packages.txt so that
-# the Dockerfile and this script cannot drift apart.
+# Idempotent and non-interactive; the package lists live in scripts/ so that the Dockerfile and
+# this script cannot drift apart:
+#   scripts/packages.txt          build, test and run (the default; what the README's scripts use)
+#   scripts/packages-runtime.txt  run only: the slim stage of docker/Dockerfile (--runtime)
+# Options:
+#   --runtime  install the runtime list instead of the full one
+#   --list     print the selected list (one package a line) and exit; installs nothing
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-mapfile -t wanted < <(grep -v '^\s*#' "$here/packages.txt" | awk 'NF {print $1}')
+list="$here/packages.txt"
+print_only=0
+for arg in "$@"; do
+  case "$arg" in
+    --runtime) list="$here/packages-runtime.txt" ;;
+    --list) print_only=1 ;;
+    *) echo "install-deps.sh: unknown argument '$arg' (expected --runtime, --list)" >&2; exit 2 ;;
+  esac
+done
+mapfile -t wanted < <(grep -v '^\s*#' "$list" | awk 'NF {print $1}')
+if ((print_only)); then
+  printf '%s\n' "${wanted[@]}"
+  exit 0
+fi
 missing=()
 for pkg in "${wanted[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
