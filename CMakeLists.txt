@@ -60,6 +60,7 @@ if(SERVER_SOURCES AND GAITSYNTH_SERVER)
     spdlog::spdlog)
   if(TARGET gaitsynth_render)
     target_link_libraries(gaitsynth_server PUBLIC gaitsynth_render)
+    target_compile_definitions(gaitsynth_server PUBLIC GAITSYNTH_HAS_RENDER=1)
   endif()
   target_compile_definitions(gaitsynth_server PUBLIC
     GAITSYNTH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")

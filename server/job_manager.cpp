@@ -1,0 +1,498 @@
+#include "server/job_manager.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "engine/io/documents.hpp"
+#include "server/http_util.hpp"
+#include "server/job_document.hpp"
+#include "server/log.hpp"
+
+namespace gaitsynth::server {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string new_job_id() {
+  thread_local std::mt19937_64 rng([] {
+    std::random_device device;
+    std::seed_seq seq{device(), device(), device(), device()};
+    return std::mt19937_64(seq);
+  }());
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()),
+                static_cast<unsigned long long>(rng()));
+  return buf;
+}
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr auto kNotifyInterval = std::chrono::milliseconds(100);
+constexpr auto kPersistInterval = std::chrono::seconds(1);
+
+}  // namespace
+
+JobManager::JobManager(Storage& storage, const ServerConfig& config, Metrics& metrics, ArtifactCache& cache)
+    : storage_(storage), config_(config), metrics_(metrics), cache_(cache) {}
+
+JobManager::~JobManager() {
+  if (!workers_.empty() || watchdog_.joinable()) shutdown(ShutdownMode::kRequeue, 0);
+}
+
+RecoveryReport JobManager::start() {
+  const RecoveryReport report = storage_.recover_interrupted(config_.max_attempts, now_ms());
+  metrics_.jobs_recovered += static_cast<long>(report.requeued.size() + report.failed.size() + report.cancelled.size());
+  for (const auto& id : report.requeued) log_event(spdlog::level::warn, "job_recovered", {{"id", id}, {"status", "queued"}});
+  for (const auto& id : report.failed) log_event(spdlog::level::warn, "job_recovered", {{"id", id}, {"status", "failed"}});
+  for (const auto& id : report.cancelled)
+    log_event(spdlog::level::warn, "job_recovered", {{"id", id}, {"status", "cancelled"}});
+  {
+    std::lock_guard lock(mutex_);
+    for (const std::string& id : storage_.queued_ids()) {
+      auto record = storage_.job(id);
+      if (!record) continue;
+      auto job = std::make_shared<ActiveJob>();
+      job->record = std::move(*record);
+      active_[id] = job;
+      queue_.push_back(id);  // restored jobs may exceed queue_length: they were accepted before
+    }
+  }
+  for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this, i] { worker_loop(i); });
+  watchdog_ = std::thread([this] { watchdog_loop(); });
+  return report;
+}
+
+json JobManager::resolve_warm_start(const std::string& id) {
+  const auto source = storage_.job(id);
+  if (!source) throw bad_field("warm_start", "there is no job " + id);
+  if (source->kind != JobKind::kOptimize)
+    throw bad_field("warm_start", "job " + id + " is a sweep; warm starts take the gait of a single-speed job");
+  if (!is_finished(source->status))
+    throw ApiError(409, "warm_start_not_finished",
+                   "warm_start: job " + id + " is " + to_string(source->status) + "; wait until it has succeeded",
+                   "warm_start");
+  if (source->status != JobStatus::kSucceeded)
+    throw bad_field("warm_start", "job " + id + " " + to_string(source->status) + "; it has no gait to start from");
+  const auto result = storage_.result(id);
+  if (!result) throw bad_field("warm_start", "job " + id + " has no stored result");
+  const json doc = json::parse(result->document, nullptr, false);
+  if (!doc.is_object() || !doc.value("defined", false) || !doc.contains("parameters"))
+    throw bad_field("warm_start", "the gait of job " + id + " is undefined (no half step exists there)");
+  return doc["parameters"];
+}
+
+JobRecord JobManager::submit(const JobRequest& request) {
+  json warm = request.warm_start.empty() ? json(nullptr) : resolve_warm_start(request.warm_start);
+  std::lock_guard submit_lock(submit_mutex_);
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) {
+      ApiError e(503, "shutting_down", "the server is shutting down; submit again after it restarts");
+      e.retry_after_s = 10;
+      throw e;
+    }
+    if (queue_.size() >= static_cast<std::size_t>(config_.queue_length)) {
+      metrics_.queue_rejected++;
+      ApiError e(503, "queue_full",
+                 "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later");
+      e.retry_after_s = retry_after_s();
+      throw e;
+    }
+  }
+  JobRecord record;
+  record.id = new_job_id();
+  record.kind = request.kind;
+  record.status = JobStatus::kQueued;
+  record.request = request.document;
+  record.warm_start_parameters = warm;
+  record.created_at = now_ms();
+  storage_.insert(record);
+  auto job = std::make_shared<ActiveJob>();
+  job->record = record;
+  {
+    std::lock_guard lock(mutex_);
+    active_[record.id] = job;
+    queue_.push_back(record.id);
+  }
+  queue_cv_.notify_one();
+  transition_log(record, nullptr);
+  return record;
+}
+
+JobRecord JobManager::snapshot_locked(const ActiveJob& job) const {
+  JobRecord r = job.record;
+  if (job.has_progress) r.progress = progress_to_json(job.progress, seconds_since(job.started));
+  return r;
+}
+
+std::optional<JobRecord> JobManager::get(const std::string& id) {
+  std::uint64_t deletions;
+  {
+    std::lock_guard lock(mutex_);
+    if (const auto it = active_.find(id); it != active_.end()) return snapshot_locked(*it->second);
+    if (const auto it = finished_.find(id); it != finished_.end()) return it->second;
+    deletions = deletions_.load();
+  }
+  auto record = storage_.job(id);
+  if (record && is_finished(record->status)) {
+    std::lock_guard lock(mutex_);
+    if (deletions_.load() == deletions && !active_.count(id)) {
+      if (finished_.size() >= 4096) finished_.clear();  // a bound, not a policy: it refills from the storage
+      finished_[id] = *record;
+    }
+  }
+  return record;
+}
+
+JobPage JobManager::list(const ListQuery& query) {
+  JobFilter filter;
+  filter.statuses = query.statuses;
+  filter.before_seq = query.before_seq;
+  filter.limit = query.page_size;
+  JobPage page = storage_.list(filter);
+  std::lock_guard lock(mutex_);
+  for (JobRecord& r : page.jobs)
+    if (const auto it = active_.find(r.id); it != active_.end()) r = snapshot_locked(*it->second);
+  return page;
+}
+
+JobRecord JobManager::cancel(const std::string& id) {
+  std::unique_lock lock(mutex_);
+  const auto it = active_.find(id);
+  if (it == active_.end()) {
+    lock.unlock();
+    const auto stored = storage_.job(id);
+    if (!stored) throw not_found("there is no job " + id);
+    throw ApiError(409, "already_finished", "job " + id + " has already " +
+                                                (stored->status == JobStatus::kCancelled ? std::string("been cancelled")
+                                                                                         : std::string("finished: ") +
+                                                                                               to_string(stored->status)));
+  }
+  const std::shared_ptr<ActiveJob> job = it->second;
+  if (job->record.status == JobStatus::kQueued) {
+    queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+    job->record.status = JobStatus::kCancelled;
+    job->record.cancel_requested = true;
+    job->record.finished_at = now_ms();
+    job->record.error = "cancelled by request before it started";
+    const JobRecord record = job->record;
+    storage_.update(record);  // under the lock: no reader sees it gone from memory but queued on disk
+    active_.erase(it);
+    lock.unlock();
+    change_cv_.notify_all();
+    metrics_.job_finished(to_string(record.kind), "cancelled", 0);
+    transition_log(record, "queued");
+    return record;
+  }
+  if (!job->record.cancel_requested) {
+    job->record.cancel_requested = true;
+    job->stop = StopReason::kUser;
+    job->token.cancel();
+    ++job->version;
+    log_event(spdlog::level::info, "job_cancel_requested", {{"id", id}});
+  }
+  JobRecord record = snapshot_locked(*job);
+  lock.unlock();
+  change_cv_.notify_all();
+  storage_.request_cancel(id);
+  return record;
+}
+
+void JobManager::remove(const std::string& id) {
+  std::lock_guard submit_lock(submit_mutex_);
+  {
+    std::lock_guard lock(mutex_);
+    if (const auto it = active_.find(id); it != active_.end())
+      throw ApiError(409, "job_active",
+                     "job " + id + " is " + to_string(it->second->record.status) + "; cancel it before deleting it");
+  }
+  if (!storage_.remove(id)) throw not_found("there is no job " + id);
+  {
+    std::lock_guard lock(mutex_);
+    ++deletions_;
+    finished_.erase(id);
+  }
+  cache_.erase_prefix(id + "/");
+  change_cv_.notify_all();
+  log_event(spdlog::level::info, "job_deleted", {{"id", id}});
+}
+
+JobSnapshot JobManager::wait_for_change(const std::string& id, std::uint64_t seen, std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  std::unique_lock lock(mutex_);
+  while (true) {
+    const auto it = active_.find(id);
+    if (it == active_.end()) break;  // finished (or deleted): read the storage below
+    if (it->second->version != seen || stopping_ || Clock::now() >= deadline)
+      return JobSnapshot{it->second->version, snapshot_locked(*it->second)};
+    change_cv_.wait_until(lock, std::min(deadline, Clock::now() + std::chrono::milliseconds(500)));
+  }
+  lock.unlock();
+  // A job out of memory never changes again, except by being deleted.
+  return JobSnapshot{UINT64_MAX, get(id)};
+}
+
+std::size_t JobManager::queue_length() const {
+  std::lock_guard lock(mutex_);
+  return queue_.size();
+}
+
+int JobManager::busy_workers() const {
+  std::lock_guard lock(mutex_);
+  return running_;
+}
+
+int JobManager::retry_after_s() const {
+  // caller may hold mutex_: read without locking again (a racy estimate is fine)
+  const double wait = mean_job_s_ * (static_cast<double>(queue_.size()) + 1) / std::max(1, config_.workers);
+  return std::clamp(static_cast<int>(std::ceil(wait)), 1, 600);
+}
+
+void JobManager::worker_loop(int index) {
+  while (true) {
+    std::shared_ptr<ActiveJob> job;
+    {
+      std::unique_lock lock(mutex_);
+      queue_cv_.wait(lock, [&] { return workers_stop_.load() || !queue_.empty(); });
+      if (workers_stop_) return;
+      const std::string id = queue_.front();
+      queue_.pop_front();
+      const auto it = active_.find(id);
+      if (it == active_.end()) continue;
+      job = it->second;
+    }
+    run(job);
+  }
+}
+
+void JobManager::watchdog_loop() {
+  std::unique_lock lock(mutex_);
+  while (!workers_stop_) {
+    const auto now = Clock::now();
+    for (auto& [id, job] : active_) {
+      if (job->record.status == JobStatus::kRunning && job->stop == StopReason::kNone && now > job->deadline) {
+        job->stop = StopReason::kDeadline;
+        job->token.cancel();
+        log_event(spdlog::level::warn, "job_deadline", {{"id", id}});
+      }
+    }
+    idle_cv_.wait_for(lock, std::chrono::milliseconds(250));
+  }
+}
+
+void JobManager::on_progress(ActiveJob& job, const Progress& p) {
+  const auto now = Clock::now();
+  json persisted;
+  {
+    std::lock_guard lock(mutex_);
+    job.progress = p;
+    job.has_progress = true;
+    if (now - job.last_notify >= kNotifyInterval) {
+      job.last_notify = now;
+      ++job.version;
+      change_cv_.notify_all();
+    }
+    if (now - job.last_persist >= kPersistInterval) {
+      job.last_persist = now;
+      persisted = progress_to_json(p, seconds_since(job.started));
+    }
+  }
+  if (!persisted.is_null()) {
+    try {
+      storage_.save_progress(job.record.id, persisted);
+    } catch (const std::exception& e) {
+      log_event(spdlog::level::err, "storage_error", {{"id", job.record.id}, {"what", e.what()}});
+    }
+  }
+}
+
+void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
+  JobRecord record;
+  {
+    std::lock_guard lock(mutex_);
+    job->record.status = JobStatus::kRunning;
+    job->record.started_at = now_ms();
+    job->record.attempts += 1;  // `error` keeps a re-queue note until the job ends
+    job->record.progress = nullptr;
+    job->started = Clock::now();
+    job->deadline = job->started + std::chrono::hours(24 * 365);  // set once the request is read
+    job->last_notify = job->last_persist = job->started;
+    ++job->version;
+    ++running_;
+    record = job->record;
+  }
+  change_cv_.notify_all();
+  try {
+    storage_.update(record);
+  } catch (const std::exception& e) {
+    log_event(spdlog::level::err, "storage_error", {{"id", record.id}, {"what", e.what()}});
+  }
+  transition_log(record, "queued");
+
+  JobStatus status = JobStatus::kSucceeded;
+  std::string error, result_text;
+  json summary;
+  try {
+    JobRequest request = job_request_from_json(record.request, record.kind, config_.limits);
+    if (record.warm_start_parameters.is_object()) {
+      json p = record.warm_start_parameters;
+      p["schema"] = io::kParametersSchema;
+      request.request.warm_start = io::parameters_from_json(p, "warm_start");
+    }
+    // a sweep optimizes each speed once, and again from scratch when the warm start did not carry over
+    const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size()) : 1.0;
+    {
+      std::lock_guard lock(mutex_);
+      job->deadline = job->started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                         request.request.solver.time_limit_s * optimizations + config_.job_deadline_margin_s));
+    }
+    ActiveJob* raw = job.get();
+    const ProgressCallback progress = [this, raw](const Progress& p) { on_progress(*raw, p); };
+    json doc;
+    if (record.kind == JobKind::kOptimize) {
+      const OptimizeResult r = optimize(request.request, progress, &job->token);
+      doc = io::result_to_json(request.request, r);
+    } else {
+      const std::vector<OptimizeResult> results = sweep(request.request, request.speeds, progress, &job->token);
+      std::vector<json> points;
+      for (std::size_t i = 0; i < results.size() && i < request.speeds.size(); ++i) {
+        OptimizeRequest at = request.request;
+        at.speed = request.speeds[i];
+        points.push_back(io::result_to_json(at, results[i]));
+      }
+      doc = io::sweep_to_json(request.request.coulomb_friction, points);
+    }
+    result_text = doc.dump(-1, ' ', false, json::error_handler_t::replace);
+    summary = result_summary(doc, record.kind);
+  } catch (const ApiError& e) {
+    status = JobStatus::kFailed;
+    error = std::string("the stored request is not valid on this server: ") + e.what();
+  } catch (const io::DocumentError& e) {
+    status = JobStatus::kFailed;
+    error = std::string("invalid request: ") + e.what();
+  } catch (const std::invalid_argument& e) {
+    status = JobStatus::kFailed;
+    error = std::string("invalid request: ") + e.what();
+  } catch (const std::exception& e) {
+    status = JobStatus::kFailed;
+    error = std::string("internal error: ") + e.what();
+  } catch (...) {
+    status = JobStatus::kFailed;
+    error = "internal error";
+  }
+
+  StopReason stop;
+  double limit_s;
+  {
+    std::lock_guard lock(mutex_);
+    stop = job->stop;
+    limit_s = std::chrono::duration<double>(job->deadline - job->started).count() - config_.job_deadline_margin_s;
+    record = snapshot_locked(*job);
+  }
+  const double elapsed = seconds_since(job->started);
+  switch (stop) {
+    case StopReason::kNone: break;
+    case StopReason::kUser:
+      status = JobStatus::kCancelled;
+      error = "cancelled by request";
+      break;
+    case StopReason::kShutdownCancel:
+      status = JobStatus::kCancelled;
+      error = "cancelled: the server shut down while the job was running";
+      break;
+    case StopReason::kShutdownRequeue:
+      status = JobStatus::kQueued;
+      error = "re-queued: the server shut down while the job was running";
+      break;
+    case StopReason::kDeadline: {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "stopped: still running %.0f s after its time limit of %.3g s", config_.job_deadline_margin_s,
+                    limit_s);
+      status = JobStatus::kFailed;
+      error = buf;
+      break;
+    }
+  }
+
+  record.status = status;
+  record.error = error;
+  if (status == JobStatus::kQueued) {
+    // a graceful stop does not count as an attempt (attempts detect crash loops)
+    record.attempts = std::max(0, record.attempts - 1);
+    record.started_at = 0;
+    record.progress = nullptr;
+  } else {
+    record.finished_at = now_ms();
+  }
+  if (status == JobStatus::kSucceeded) record.summary = summary;
+  try {
+    if (status == JobStatus::kSucceeded) storage_.finish(record, result_text);
+    else storage_.update(record);
+  } catch (const std::exception& e) {
+    log_event(spdlog::level::err, "storage_error", {{"id", record.id}, {"what", e.what()}});
+    record.status = JobStatus::kFailed;
+    record.error = std::string("storage error: ") + e.what();
+    record.summary = nullptr;
+    try {
+      storage_.update(record);
+    } catch (const std::exception&) {
+      // the row stays `running`; the next start-up re-queues it
+    }
+  }
+  {
+    std::lock_guard lock(mutex_);
+    active_.erase(record.id);
+    --running_;
+    if (status != JobStatus::kQueued) mean_job_s_ = 0.8 * mean_job_s_ + 0.2 * elapsed;
+  }
+  change_cv_.notify_all();
+  idle_cv_.notify_all();
+  if (status != JobStatus::kQueued) metrics_.job_finished(to_string(record.kind), to_string(record.status), elapsed);
+  transition_log(record, "running");
+}
+
+void JobManager::shutdown(ShutdownMode mode, double grace_s) {
+  stopping_ = true;
+  {
+    std::lock_guard lock(mutex_);
+    workers_stop_ = true;
+  }
+  queue_cv_.notify_all();
+  change_cv_.notify_all();
+  idle_cv_.notify_all();
+  {
+    std::unique_lock lock(mutex_);
+    if (mode == ShutdownMode::kFinish && running_ > 0) {
+      log_event(spdlog::level::info, "shutdown_waiting", {{"running", running_}, {"grace_s", grace_s}});
+      idle_cv_.wait_for(lock, std::chrono::duration<double>(grace_s), [&] { return running_ == 0; });
+    }
+    for (auto& [id, job] : active_) {
+      if (job->record.status != JobStatus::kRunning) continue;
+      if (job->stop == StopReason::kNone || job->stop == StopReason::kDeadline)
+        job->stop = mode == ShutdownMode::kCancel ? StopReason::kShutdownCancel : StopReason::kShutdownRequeue;
+      job->token.cancel();
+    }
+  }
+  for (std::thread& t : workers_) t.join();
+  workers_.clear();
+  idle_cv_.notify_all();
+  if (watchdog_.joinable()) watchdog_.join();
+}
+
+void JobManager::transition_log(const JobRecord& job, const char* from) {
+  json fields = {{"id", job.id}, {"kind", to_string(job.kind)}, {"status", to_string(job.status)}};
+  if (from) fields["from"] = from;
+  if (job.attempts) fields["attempt"] = job.attempts;
+  if (!job.error.empty()) fields["reason"] = job.error;
+  if (job.status == JobStatus::kSucceeded && job.summary.is_object()) {
+    for (const char* key : {"feasible", "criterion", "status", "points"})
+      if (job.summary.contains(key)) fields[key == std::string("status") ? "solver_status" : key] = job.summary[key];
+  }
+  log_event(job.status == JobStatus::kFailed ? spdlog::level::warn : spdlog::level::info, "job", fields);
+}
+
+}  // namespace gaitsynth::server

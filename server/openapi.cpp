@@ -1,0 +1,216 @@
+#include "server/openapi.hpp"
+
+#include <cctype>
+
+#include "engine/io/documents.hpp"
+#include "server/problem.hpp"
+#include "server/routes.hpp"
+
+namespace gaitsynth::server {
+
+using json = nlohmann::json;
+
+namespace {
+
+json ref(const std::string& name) { return {{"$ref", "#/components/schemas/" + name}}; }
+
+json nullable(json schema) { return {{"oneOf", json::array({std::move(schema), {{"type", "null"}}})}}; }
+
+json schemas(const ServerConfig& config) {
+  const RequestLimits& l = config.limits;
+  json s;
+  s["Problem"] = {
+      {"type", "object"},
+      {"description", "RFC 9457 problem details; `field` names the offending value (body path or query parameter)"},
+      {"required", {"type", "title", "status", "detail", "code"}},
+      {"properties",
+       {{"type", {{"type", "string"}}},
+        {"title", {{"type", "string"}}},
+        {"status", {{"type", "integer"}}},
+        {"detail", {{"type", "string"}}},
+        {"code", {{"type", "string"}, {"description", "machine-readable reason, e.g. invalid_field, queue_full"}}},
+        {"field", {{"type", "string"}, {"examples", {"speed", "robot.links.torso.mass", "half_steps"}}}},
+        {"instance", {{"type", "string"}}}}}};
+  s["Health"] = {{"type", "object"},
+                 {"required", {"status"}},
+                 {"properties",
+                  {{"status", {{"type", "string"}, {"enum", {"ok", "stopping"}}}},
+                   {"version", {{"type", "string"}}},
+                   {"schema_version", {{"type", "integer"}}},
+                   {"workers", {{"type", "integer"}}},
+                   {"busy_workers", {{"type", "integer"}}},
+                   {"queue_length", {{"type", "integer"}}},
+                   {"queue_capacity", {{"type", "integer"}}},
+                   {"images", {{"type", "boolean"}}}}}};
+  s["Robot"] = {{"type", "object"},
+                {"description", "gaitsynth.robot/1 (SPEC §4); in a request, the fields given override RABBIT's"},
+                {"properties",
+                 {{"schema", {{"const", io::kRobotSchema}}},
+                  {"name", {{"type", "string"}}},
+                  {"gravity", {{"type", "number"}}},
+                  {"links", {{"type", "object"}}},
+                  {"rotor_inertia", {{"type", "number"}}},
+                  {"friction", {{"type", "object"}}}}},
+                {"additionalProperties", false}};
+  s["Limits"] = {{"type", "object"},
+                 {"description", "gaitsynth.limits/1; the fields given override the defaults (SPEC §3)"},
+                 {"properties",
+                  {{"schema", {{"const", io::kLimitsSchema}}},
+                   {"torque_template", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}}}}},
+                   {"max_joint_rate", {{"type", "number"}}},
+                   {"friction_coefficient", {{"type", "number"}}},
+                   {"min_normal_force", {{"type", "number"}}},
+                   {"swing_clearance", {{"type", "number"}}},
+                   {"joint_stops", {{"type", "object"}}},
+                   {"leg_reach_margin", {{"type", "number"}}},
+                   {"min_alpha_rate", {{"type", "number"}}}}},
+                 {"additionalProperties", false}};
+  s["SolverOptions"] = {
+      {"type", "object"},
+      {"properties",
+       {{"algorithm", {{"type", "string"}, {"enum", {"slsqp", "auglag"}}}},
+        {"max_iterations", {{"type", "integer"}, {"minimum", 1}, {"maximum", l.max_iterations}}},
+        {"time_limit_s",
+         {{"type", "number"},
+          {"minimum", 0.01},
+          {"maximum", l.max_time_limit_s},
+          {"default", l.default_time_limit_s},
+          {"description", "wall-clock limit of one optimization (a sweep runs one per speed)"}}},
+        {"multistart", {{"type", "integer"}, {"minimum", 0}, {"maximum", l.max_multistart}}},
+        {"seed", {{"type", "integer"}, {"minimum", 0}}},
+        {"friction_smoothing", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 1}, {"maxItems", 8}}},
+        {"ss_intervals", {{"type", "integer"}, {"minimum", 8}, {"maximum", 128}}},
+        {"ds_intervals", {{"type", "integer"}, {"minimum", 4}, {"maximum", 64}}}}},
+      {"additionalProperties", false}};
+  const json common = {{"robot", ref("Robot")},
+                       {"coulomb_friction", {{"type", "boolean"}, {"default", true}}},
+                       {"limits", ref("Limits")},
+                       {"solver", ref("SolverOptions")},
+                       {"warm_start",
+                        {{"type", "string"},
+                         {"pattern", "^[0-9a-f]{32}$"},
+                         {"description", "id of a succeeded single-speed job whose gait starts the search"}}}};
+  json job_props = common;
+  job_props["speed"] = {{"type", "number"}, {"minimum", l.min_speed}, {"maximum", l.max_speed}, {"description", "m/s"}};
+  s["JobRequest"] = {{"type", "object"}, {"required", {"speed"}}, {"properties", job_props}, {"additionalProperties", false}};
+  json sweep_props = common;
+  sweep_props["speeds"] = {{"type", "array"},
+                           {"items", {{"type", "number"}, {"minimum", l.min_speed}, {"maximum", l.max_speed}}},
+                           {"minItems", 1},
+                           {"maxItems", l.max_sweep_speeds},
+                           {"description", "m/s, strictly increasing"}};
+  s["SweepRequest"] = {{"type", "object"}, {"required", {"speeds"}}, {"properties", sweep_props}, {"additionalProperties", false}};
+  s["Progress"] = {{"type", "object"},
+                   {"properties",
+                    {{"level", {{"type", "integer"}, {"description", "4 while reaching the defined region, 5 on the full problem"}}},
+                     {"iteration", {{"type", "integer"}}},
+                     {"criterion", nullable({{"type", "number"}})},
+                     {"max_violation", nullable({{"type", "number"}})},
+                     {"evaluations", {{"type", "integer"}}},
+                     {"elapsed_s", {{"type", "number"}}},
+                     {"solver_elapsed_s", {{"type", "number"}}},
+                     {"start", {{"type", "integer"}}}}}};
+  s["Job"] = {{"type", "object"},
+              {"required", {"id", "kind", "status", "request", "created_at", "links"}},
+              {"properties",
+               {{"id", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}},
+                {"kind", {{"type", "string"}, {"enum", {"optimize", "sweep"}}}},
+                {"status", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
+                {"request", {{"type", "object"}}},
+                {"created_at", {{"type", "string"}, {"format", "date-time"}}},
+                {"started_at", nullable({{"type", "string"}, {"format", "date-time"}})},
+                {"finished_at", nullable({{"type", "string"}, {"format", "date-time"}})},
+                {"attempts", {{"type", "integer"}}},
+                {"cancel_requested", {{"type", "boolean"}}},
+                {"progress", nullable(ref("Progress"))},
+                {"error", nullable({{"type", "string"}})},
+                {"result_summary", nullable({{"type", "object"}})},
+                {"links", {{"type", "object"}, {"additionalProperties", {{"oneOf", {{{"type", "string"}}, {{"type", "object"}}}}}}}}}}};
+  s["JobList"] = {{"type", "object"},
+                  {"required", {"jobs"}},
+                  {"properties", {{"jobs", {{"type", "array"}, {"items", ref("Job")}}}, {"next_page_token", {{"type", "string"}}}}}};
+  s["Result"] = {{"type", "object"},
+                 {"description", "gaitsynth.result/1 (single speed) or gaitsynth.sweep/1 (sweep), SPEC §4"},
+                 {"required", {"schema"}},
+                 {"properties", {{"schema", {{"type", "string"}, {"enum", {io::kResultSchema, io::kSweepSchema}}}}}}};
+  s["Trajectory"] = {{"type", "object"},
+                     {"description", "gaitsynth.trajectory/1, SPEC §4"},
+                     {"required", {"schema", "samples"}},
+                     {"properties", {{"schema", {{"const", io::kTrajectorySchema}}}, {"samples", {{"type", "array"}}}}}};
+  return s;
+}
+
+json path_parameters(const std::string& path) {
+  json params = json::array();
+  if (path.find("{id}") != std::string::npos)
+    params.push_back({{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}}});
+  if (path.find("{k}") != std::string::npos)
+    params.push_back({{"name", "k"}, {"in", "path"}, {"required", true}, {"description", "sample index, from 0"},
+                      {"schema", {{"type", "integer"}, {"minimum", 0}}}});
+  if (path.find("{name}") != std::string::npos)
+    params.push_back({{"name", "name"}, {"in", "path"}, {"required", true},
+                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "criterion-speed"}}}}});
+  return params;
+}
+
+json response(const Route& r, int status) {
+  json resp = {{"description", status_reason(status)}};
+  const json retry = {{"Retry-After", {{"description", "seconds to wait", "type"}, {"schema", {{"type", "integer"}}}}}};
+  if (status == 200 || status == 202) {
+    json media = json::object();
+    if (*r.schema) media["schema"] = ref(r.schema);
+    resp["content"][r.media_type] = media;
+    if (r.id == RouteId::kTrajectory) resp["content"]["text/csv"] = json::object();
+    if (status == 202) resp["headers"]["Location"] = {{"description", "the job's URL"}, {"schema", {{"type", "string"}}}};
+    if (r.method == std::string("GET") && r.id != RouteId::kEvents && r.id != RouteId::kMetrics && r.id != RouteId::kHealth)
+      resp["headers"]["ETag"] = {{"description", "strong entity tag; send it back in If-None-Match for a 304"},
+                                 {"schema", {{"type", "string"}}}};
+  } else if (status >= 400) {
+    resp["content"][kProblemContentType]["schema"] = ref("Problem");
+    if (status == 429 || status == 503)
+      resp["headers"]["Retry-After"] = {{"description", "seconds to wait before retrying"}, {"schema", {{"type", "integer"}}}};
+    if (status == 405) resp["headers"]["Allow"] = {{"schema", {{"type", "string"}}}};
+  }
+  return resp;
+}
+
+}  // namespace
+
+json openapi_document(const ServerConfig& config) {
+  json doc;
+  doc["openapi"] = "3.1.0";
+  doc["info"] = {{"title", "gaitsynth"},
+                 {"version", "1"},
+                 {"description",
+                  "Optimal impactless walking gaits for a five-link planar biped (SPEC §6). Jobs run on a worker pool; "
+                  "errors are application/problem+json naming the field. Every route also answers 405 (with Allow) to "
+                  "a wrong method, 500 and 503 (with Retry-After) when overloaded. When the server has a token, the "
+                  "routes marked with bearer security require `Authorization: Bearer <token>`."}};
+  doc["paths"] = json::object();
+  for (const Route& r : routes()) {
+    std::string method = r.method;
+    for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    json op = {{"operationId", r.operation_id}, {"summary", r.summary}};
+    json params = path_parameters(r.path);
+    for (const QueryParameter& q : r.query)
+      params.push_back({{"name", q.name}, {"in", "query"}, {"required", false}, {"description", q.description},
+                        {"schema", {{"type", q.type}}}});
+    if (!params.empty()) op["parameters"] = params;
+    if (*r.request_schema)
+      op["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", ref(r.request_schema)}}}}}};
+    json responses = json::object();
+    std::vector<int> statuses = r.statuses;
+    statuses.push_back(405);
+    statuses.push_back(500);
+    statuses.push_back(503);
+    for (int st : statuses) responses[std::to_string(st)] = response(r, st);
+    op["responses"] = responses;
+    op["security"] = r.needs_token ? json::array({{{"bearer", json::array()}}, json::object()}) : json::array();
+    doc["paths"][r.path][method] = op;
+  }
+  doc["components"]["schemas"] = schemas(config);
+  doc["components"]["securitySchemes"]["bearer"] = {{"type", "http"}, {"scheme", "bearer"}};
+  return doc;
+}
+
+}  // namespace gaitsynth::server

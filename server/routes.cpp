@@ -1,0 +1,127 @@
+#include "server/routes.hpp"
+
+#include <algorithm>
+#include <string_view>
+
+namespace gaitsynth::server {
+
+namespace {
+
+const std::vector<QueryParameter> kImageQuery = {
+    {"width", "integer", "image width, px (32 to --max-image-size; default 640)"},
+    {"height", "integer", "image height, px (32 to --max-image-size; default 480)"},
+    {"half_steps", "integer", "half steps of the trajectory drawn (default 2)"},
+    {"dt", "number", "sampling step of the trajectory, s (default 0.005)"},
+    {"point", "integer", "sweeps: index of the speed whose gait is drawn"},
+};
+
+}  // namespace
+
+const std::vector<Route>& routes() {
+  static const std::vector<Route> table = {
+      {RouteId::kIndex, "GET", "/", R"(/)", "getIndex", "The web front-end (web/index.html)", false, "text/html", "", "",
+       {200, 304, 404}, {}},
+      {RouteId::kHealth, "GET", "/healthz", R"(/healthz)", "getHealth", "Liveness and readiness", false,
+       "application/json", "Health", "", {200}, {}},
+      {RouteId::kOpenApi, "GET", "/openapi.json", R"(/openapi.json)", "getOpenApi", "This document", false,
+       "application/json", "", "", {200, 304}, {}},
+      {RouteId::kMetrics, "GET", "/metrics", R"(/metrics)", "getMetrics", "Prometheus metrics (text format 0.0.4)", true,
+       "text/plain", "", "", {200, 401}, {}},
+      {RouteId::kRobot, "GET", "/v1/robots/rabbit", R"(/v1/robots/rabbit)", "getRobotRabbit",
+       "The default robot document (gaitsynth.robot/1)", true, "application/json", "Robot", "", {200, 304, 401}, {}},
+      {RouteId::kCreateJob, "POST", "/v1/jobs", R"(/v1/jobs)", "createJob",
+       "Submit an optimization at one speed; 202 with Location and the job document", true, "application/json", "Job",
+       "JobRequest", {202, 400, 401, 409, 411, 413, 415}, {}},
+      {RouteId::kListJobs, "GET", "/v1/jobs", R"(/v1/jobs)", "listJobs", "Jobs, newest first, paged", true,
+       "application/json", "JobList", "", {200, 400, 401},
+       {{"page_size", "integer", "jobs per page, 1 to 100 (default 20)"},
+        {"page_token", "string", "next_page_token of the previous page"},
+        {"status", "string", "only jobs in these states: one of queued, running, succeeded, failed, cancelled, or a comma-separated list"}}},
+      {RouteId::kCreateSweep, "POST", "/v1/sweeps", R"(/v1/sweeps)", "createSweep",
+       "Submit optimizations over several speeds (result: gaitsynth.sweep/1, criterion vs speed)", true,
+       "application/json", "Job", "SweepRequest", {202, 400, 401, 409, 411, 413, 415}, {}},
+      {RouteId::kGetJob, "GET", "/v1/jobs/{id}", R"(/v1/jobs/([^/]+))", "getJob", "A job: status, progress, links", true,
+       "application/json", "Job", "", {200, 304, 401, 404}, {}},
+      {RouteId::kDeleteJob, "DELETE", "/v1/jobs/{id}", R"(/v1/jobs/([^/]+))", "deleteJob",
+       "Delete a finished job and its result", true, "", "", "", {204, 401, 404, 409}, {}},
+      {RouteId::kCancelJob, "POST", "/v1/jobs/{id}/cancel", R"(/v1/jobs/([^/]+)/cancel)", "cancelJob",
+       "Cancel a job: a queued one at once (200), a running one within an evaluation (202)", true, "application/json",
+       "Job", "", {200, 202, 401, 404, 409, 411, 413, 415}, {}},
+      {RouteId::kEvents, "GET", "/v1/jobs/{id}/events", R"(/v1/jobs/([^/]+)/events)", "getJobEvents",
+       "Server-Sent Events: `progress` events (job documents) until an `end` event; `timeout` when the stream's time is up",
+       true, "text/event-stream", "", "", {200, 401, 404, 429}, {}},
+      {RouteId::kResult, "GET", "/v1/jobs/{id}/result", R"(/v1/jobs/([^/]+)/result)", "getJobResult",
+       "The result document (gaitsynth.result/1, or gaitsynth.sweep/1 for a sweep)", true, "application/json", "Result",
+       "", {200, 304, 401, 404, 409}, {}},
+      {RouteId::kTrajectory, "GET", "/v1/jobs/{id}/trajectory", R"(/v1/jobs/([^/]+)/trajectory)", "getJobTrajectory",
+       "The gait sampled in time (gaitsynth.trajectory/1, or CSV with format=csv)", true, "application/json",
+       "Trajectory", "", {200, 304, 400, 401, 404, 409},
+       {{"half_steps", "integer", "half steps, 1 to --max-half-steps (default 2)"},
+        {"dt", "number", "sampling step, s, --min-dt to 0.1 (default 0.005)"},
+        {"format", "string", "json (default) or csv"},
+        {"point", "integer", "sweeps: index of the speed"}}},
+      {RouteId::kAnimation, "GET", "/v1/jobs/{id}/animation.gif", R"(/v1/jobs/([^/]+)/animation\.gif)",
+       "getJobAnimation", "The stick figure walking, as a looping GIF played at real time", true, "image/gif", "", "",
+       {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
+      {RouteId::kFrame, "GET", "/v1/jobs/{id}/frames/{k}.png", R"(/v1/jobs/([^/]+)/frames/([^/]+)\.png)",
+       "getJobFrame", "Sample k of the trajectory drawn as a PNG", true, "image/png", "", "",
+       {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
+      {RouteId::kPlot, "GET", "/v1/jobs/{id}/plots/{name}.png", R"(/v1/jobs/([^/]+)/plots/([^/]+)\.png)",
+       "getJobPlot",
+       "A plot of the paper: torque-velocity, normal-forces, joints, alpha; criterion-speed for sweeps", true,
+       "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
+  };
+  return table;
+}
+
+namespace {
+
+// Matches one path segment against a template segment: "jobs" literally, "{id}" any non-empty
+// segment, "{k}.png" any non-empty segment ending in ".png".
+bool segment_matches(std::string_view tmpl, std::string_view seg) {
+  const auto open = tmpl.find('{');
+  if (open == std::string_view::npos) return tmpl == seg;
+  const auto close = tmpl.find('}', open);
+  const std::string_view prefix = tmpl.substr(0, open), suffix = tmpl.substr(close + 1);
+  return seg.size() > prefix.size() + suffix.size() && seg.substr(0, prefix.size()) == prefix &&
+         seg.substr(seg.size() - suffix.size()) == suffix;
+}
+
+// The same language as the route's regular expression, without std::regex on every request.
+bool template_matches(std::string_view tmpl, std::string_view path) {
+  if (tmpl == "/" || path == "/") return tmpl == path;
+  while (true) {
+    if (tmpl.empty() || path.empty()) return tmpl.empty() && path.empty();
+    if (tmpl[0] != '/' || path[0] != '/') return false;
+    tmpl.remove_prefix(1);
+    path.remove_prefix(1);
+    const auto t_end = std::min(tmpl.find('/'), tmpl.size());
+    const auto p_end = std::min(path.find('/'), path.size());
+    if (!segment_matches(tmpl.substr(0, t_end), path.substr(0, p_end))) return false;
+    tmpl.remove_prefix(t_end);
+    path.remove_prefix(p_end);
+  }
+}
+
+}  // namespace
+
+const Route* match_route(const std::string& method, const std::string& path) {
+  const std::string_view m = method == "HEAD" ? std::string_view("GET") : std::string_view(method);
+  for (const Route& r : routes())
+    if (m == r.method && template_matches(r.path, path)) return &r;
+  return nullptr;
+}
+
+std::string allowed_methods(const std::string& path) {
+  std::string out;
+  for (const Route& r : routes()) {
+    if (!template_matches(r.path, path)) continue;
+    const std::string m = r.method;
+    if (out.find(m) != std::string::npos) continue;
+    out += (out.empty() ? "" : ", ") + m;
+    if (m == "GET") out += ", HEAD";
+  }
+  return out;
+}
+
+}  // namespace gaitsynth::server
