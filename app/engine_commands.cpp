@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "app/commands.hpp"
+#include "app/json_file.hpp"
 #include "engine/io/documents.hpp"
 #include "engine/optimizer.hpp"
 
@@ -15,16 +16,6 @@ namespace gaitsynth::app {
 namespace {
 
 using io::json;
-
-json read_json_file(const std::string& path, const std::string& option) {
-  std::ifstream in(path);
-  if (!in) throw CLI::ValidationError(option, "cannot open " + path);
-  try {
-    return json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw CLI::ValidationError(option, path + " is not valid JSON: " + e.what());
-  }
-}
 
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream out(path);

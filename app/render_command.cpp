@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app/commands.hpp"
+#include "app/json_file.hpp"
 #include "render/render.hpp"
 
 namespace gaitsynth::app {
@@ -16,16 +17,6 @@ namespace gaitsynth::app {
 namespace {
 
 using nlohmann::json;
-
-json read_document(const std::string& path, const std::string& option) {
-  std::ifstream in(path);
-  if (!in) throw CLI::ValidationError(option, "cannot open " + path);
-  try {
-    return json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw CLI::ValidationError(option, path + " is not valid JSON: " + e.what());
-  }
-}
 
 void write_bytes(const std::string& path, const std::string& option, const std::vector<std::uint8_t>& bytes) {
   std::ofstream out(path, std::ios::binary);
@@ -60,29 +51,29 @@ int run(const RenderArgs& a) {
   options.frame_interval = a.frame_interval;
   options.backend = render::parse_backend(a.backend);
   try {
-    if (!a.limits.empty()) options.limits = render::gait_limits_from_json(read_document(a.limits, "--limits"));
+    if (!a.limits.empty()) options.limits = render::gait_limits_from_json(read_json_file(a.limits, "--limits"));
     render::validate(options);
     std::vector<std::uint8_t> bytes;
     std::string out, out_option;
     if (!a.gif.empty()) {
-      bytes = render::render_gif(read_document(a.trajectory, "--trajectory"), options);
+      bytes = render::render_gif(read_json_file(a.trajectory, "--trajectory"), options);
       out = a.gif, out_option = "--gif";
     } else if (!a.plot.empty()) {
       json document;
       if (render::plot_takes_sweep(a.plot)) {
         if (a.sweeps.size() == 1) {
-          document = read_document(a.sweeps[0], "--sweep");
+          document = read_json_file(a.sweeps[0], "--sweep");
         } else {
           document = json::array();
-          for (const std::string& path : a.sweeps) document.push_back(read_document(path, "--sweep"));
+          for (const std::string& path : a.sweeps) document.push_back(read_json_file(path, "--sweep"));
         }
       } else {
-        document = read_document(a.trajectory, "--trajectory");
+        document = read_json_file(a.trajectory, "--trajectory");
       }
       bytes = render::render_plot_png(a.plot, document, options);
       out = a.png, out_option = "--png";
     } else {
-      bytes = render::render_frame_png(read_document(a.trajectory, "--trajectory"), static_cast<std::size_t>(a.frame),
+      bytes = render::render_frame_png(read_json_file(a.trajectory, "--trajectory"), static_cast<std::size_t>(a.frame),
                                        options);
       out = a.png, out_option = "--png";
     }

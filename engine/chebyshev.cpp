@@ -33,36 +33,13 @@ ChebyshevRule::ChebyshevRule(int intervals) : n_(intervals) {
 }
 
 double chebyshev_series(const Eigen::VectorXd& c, double x) {
-  double b1 = 0, b2 = 0;
-  for (Eigen::Index j = c.size() - 1; j >= 1; --j) {
-    const double b0 = 2 * x * b1 - b2 + c[j];
-    b2 = b1;
-    b1 = b0;
-  }
-  return x * b1 - b2 + c[0];
+  return chebyshev_series(c.data(), static_cast<int>(c.size()), x);
 }
 
 Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c) {
   Eigen::VectorXd out(c.size() + 1);
-  chebyshev_integral(c, out);
+  chebyshev_integral(c.data(), static_cast<int>(c.size()), out.data());
   return out;
-}
-
-void chebyshev_integral(const Eigen::VectorXd& c, Eigen::VectorXd& out) {
-  const Eigen::Index n = c.size();
-  out.setZero();
-  // ∫T0 = T1, ∫T1 = T2/4, ∫Tj = (T_{j+1}/(j+1) - T_{j-1}/(j-1))/2
-  for (Eigen::Index j = 0; j < n; ++j) {
-    if (j == 0) {
-      out[1] += c[0];
-    } else if (j == 1) {
-      out[2] += c[1] / 4.0;
-    } else {
-      out[j + 1] += c[j] / (2.0 * (j + 1));
-      out[j - 1] -= c[j] / (2.0 * (j - 1));
-    }
-  }
-  out[0] -= chebyshev_series(out, 1.0);  // vanish at x = +1
 }
 
 }  // namespace gaitsynth

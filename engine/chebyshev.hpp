@@ -31,8 +31,6 @@ class ChebyshevRule {
 double chebyshev_series(const Eigen::VectorXd& c, double x);
 // Coefficients of the antiderivative that vanishes at x = +1 (one more coefficient than c).
 Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c);
-// The same into `out`, which must already have c.size() + 1 entries (no allocation).
-void chebyshev_integral(const Eigen::VectorXd& c, Eigen::VectorXd& out);
 
 // Templated twins (double or AutoDiff coefficients and abscissa), on raw arrays so that nothing
 // is allocated: Clenshaw's recurrence, and the antiderivative vanishing at +1 (out has n + 1).

@@ -634,16 +634,27 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
   size_t first = 0;
   for (size_t i = 1; i < order.size(); ++i)
     if (std::abs(order[i] - easiest) < std::abs(order[first] - easiest)) first = i;
+  std::vector<SweepPoint> points(order.size());
+  for (size_t i = 0; i < order.size(); ++i) points[i].speed = order[i];
   auto solve = [&](size_t i, const std::optional<Parameters>& neighbour) {
+    ProgressCallback point_progress;
+    if (progress)
+      point_progress = [&, i](const Progress& p) {
+        Progress q = p;
+        q.sweep_point = static_cast<int>(i);
+        q.sweep_points = points;
+        progress(q);
+      };
     OptimizeRequest r = base;
     r.speed = order[i];
     r.warm_start = neighbour;
-    OptimizeResult res = optimize(r, progress, cancel);
+    OptimizeResult res = optimize(r, point_progress, cancel);
     if (!res.feasible && neighbour && !(cancel && cancel->is_cancelled())) {
       r.warm_start.reset();  // the neighbour's gait did not carry over: start afresh
-      OptimizeResult fresh = optimize(r, progress, cancel);
+      OptimizeResult fresh = optimize(r, point_progress, cancel);
       if (better(fresh, res)) res = fresh;
     }
+    points[i] = {order[i], true, res.criterion, res.feasible};
     out[i] = res;
     return res.feasible ? std::optional<Parameters>(res.parameters) : neighbour;
   };

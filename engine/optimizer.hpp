@@ -31,6 +31,14 @@ struct SolverOptions {
   int verify_ds_intervals = 96;
 };
 
+// One speed of a sweep as the sweep stands.
+struct SweepPoint {
+  double speed = 0;
+  bool done = false;
+  double criterion = 0;
+  bool feasible = false;
+};
+
 struct Progress {
   int level = 0;           // 4 while reaching the defined region, 5 on the full problem
   int iteration = 0;       // evaluations of the current stage
@@ -39,6 +47,10 @@ struct Progress {
   long evaluations = 0;    // all evaluations so far
   double elapsed_s = 0;
   int start = 0;           // which starting point (0 = default or warm start)
+  // Sweeps only: the speed under way (index in increasing speed order, −1 outside a sweep) and
+  // every speed of the sweep with the ones already solved.
+  int sweep_point = -1;
+  std::vector<SweepPoint> sweep_points;
 };
 
 using ProgressCallback = std::function<void(const Progress&)>;

@@ -23,14 +23,25 @@ const std::vector<std::string>& plot_names_for(JobKind kind) {
 }
 
 json progress_to_json(const Progress& p, double job_elapsed_s) {
-  return {{"level", p.level},
-          {"iteration", p.iteration},
-          {"criterion", number_or_null(p.criterion)},
-          {"max_violation", number_or_null(p.max_violation)},
-          {"evaluations", p.evaluations},
-          {"elapsed_s", job_elapsed_s},
-          {"solver_elapsed_s", p.elapsed_s},
-          {"start", p.start}};
+  json doc = {{"level", p.level},
+              {"iteration", p.iteration},
+              {"criterion", number_or_null(p.criterion)},
+              {"max_violation", number_or_null(p.max_violation)},
+              {"evaluations", p.evaluations},
+              {"elapsed_s", job_elapsed_s},
+              {"solver_elapsed_s", p.elapsed_s},
+              {"start", p.start}};
+  if (p.sweep_point >= 0) {
+    // sweeps: the speed under way and every speed, null until solved (increasing speed order)
+    doc["point"] = p.sweep_point;
+    json points = json::array();
+    for (const SweepPoint& s : p.sweep_points)
+      points.push_back(s.done ? json{{"speed", s.speed}, {"criterion", number_or_null(s.criterion)},
+                                     {"feasible", s.feasible}}
+                              : json(nullptr));
+    doc["points"] = std::move(points);
+  }
+  return doc;
 }
 
 json result_summary(const json& doc, JobKind kind) {

@@ -100,6 +100,10 @@ json schemas(const ServerConfig& config) {
                            {"maxItems", l.max_sweep_speeds},
                            {"description", "m/s, strictly increasing"}};
   s["SweepRequest"] = {{"type", "object"}, {"required", {"speeds"}}, {"properties", sweep_props}, {"additionalProperties", false}};
+  json sweep_point = {{"type", "object"},
+                     {"properties",
+                      {{"speed", {{"type", "number"}}}, {"criterion", nullable({{"type", "number"}})}, {"feasible", {{"type", "boolean"}}}}}};
+  json sweep_points = {{"type", "array"}, {"description", "sweeps: every speed, null until solved"}, {"items", nullable(sweep_point)}};
   s["Progress"] = {{"type", "object"},
                    {"properties",
                     {{"level", {{"type", "integer"}, {"description", "4 while reaching the defined region, 5 on the full problem"}}},
@@ -109,7 +113,9 @@ json schemas(const ServerConfig& config) {
                      {"evaluations", {{"type", "integer"}}},
                      {"elapsed_s", {{"type", "number"}}},
                      {"solver_elapsed_s", {{"type", "number"}}},
-                     {"start", {{"type", "integer"}}}}}};
+                     {"start", {{"type", "integer"}}},
+                     {"point", {{"type", "integer"}, {"description", "sweeps: index of the speed under way, increasing speed order"}}},
+                     {"points", sweep_points}}}};
   s["Job"] = {{"type", "object"},
               {"required", {"id", "kind", "status", "request", "created_at", "links"}},
               {"properties",

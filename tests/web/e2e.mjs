@@ -137,8 +137,14 @@ async function waitPlots(timeout = 30000) {
 const text = (sel) => page.locator(sel).innerText();
 const canvasPixels = (sel) => page.$eval(sel, (c) => c.toDataURL('image/png'));
 
+// Waits for the job to reach `status`; a job that ends in another state fails at once, naming it.
 async function waitStatus(status, timeout = 30000) {
-  await page.waitForFunction((s) => document.getElementById('job-status').dataset.status === s, status, { timeout });
+  await page.waitForFunction((s) => {
+    const now = document.getElementById('job-status').dataset.status;
+    return now === s || (['succeeded', 'failed', 'cancelled'].includes(now) && s !== 'running');
+  }, status, { timeout });
+  const reached = await page.evaluate(() => document.getElementById('job-status').dataset.status);
+  if (reached !== status) throw new Error(`the job ended ${reached}, expected ${status}`);
 }
 
 async function apiJson(urlPath) {
@@ -333,9 +339,10 @@ async function main() {
 
   await step('a cancel takes effect', async () => {
     await page.click('#solver-section > summary');
-    // nine starts at 0.6 m/s: about ten seconds of work, far more than the cancel needs
+    // nine starts at 0.1 m/s (the slowest gait to optimize, seconds per start even on an idle
+    // machine): far more work than the cancel needs, so the job cannot finish first
     await page.fill('#f-solver-multistart', '8');
-    await page.fill('#speed', '0.6');
+    await page.fill('#speed', '0.1');
     await page.click('#submit');
     await waitStatus('running', 30000);
     const id = await page.evaluate(() => window.gaitsynth.state.focused);

@@ -232,6 +232,9 @@ function trace(id) {
 }
 
 function onJobUpdate(doc) {
+  // A reply written before the job ended (the cancel's, racing the stream's `end`) must not undo it.
+  const known = state.jobs.get(doc.id);
+  if (known && FINISHED.has(known.status) && !FINISHED.has(doc.status)) return;
   remember(doc);
   const p = doc.progress;
   if (p && doc.status === 'running') {
