@@ -1,6 +1,6 @@
 // The server's pieces in process: request parsing, page tokens, ETag matching, the route table,
 // the artefact cache, the SQLite storage and its crash recovery, and the configuration table of
-// server/README.md.
+// the top-level README.md.
 #include <sqlite3.h>
 
 #include <fstream>
@@ -325,12 +325,12 @@ TEST(Storage, RefusesADatabaseFromANewerSchema) {
 // --- configuration ------------------------------------------------------------------------------
 
 TEST(Config, TheReadmeTableIsTheFieldTable) {
-  std::ifstream in(std::string(GAITSYNTH_SOURCE_DIR) + "/server/README.md");
-  ASSERT_TRUE(in) << "server/README.md";
+  std::ifstream in(std::string(GAITSYNTH_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in) << "README.md";
   std::stringstream s;
   s << in.rdbuf();
   EXPECT_NE(s.str().find(config_table_markdown()), std::string::npos)
-      << "server/README.md must contain the table printed by config_table_markdown():\n"
+      << "README.md must contain the table printed by config_table_markdown():\n"
       << config_table_markdown();
 }
 
