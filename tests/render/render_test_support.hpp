@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "render/draw_list.hpp"
 #include "render/render.hpp"
 
@@ -88,6 +90,18 @@ inline std::size_t count_pixels(const Image& image, const std::function<bool(std
   for (int y = 0; y < image.height; ++y)
     for (int x = 0; x < image.width; ++x) n += selected(image.at(x, y));
   return n;
+}
+
+// The FieldError thrown by f, or a test failure.
+template <typename F>
+FieldError field_error(F f) {
+  try {
+    f();
+  } catch (const FieldError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no FieldError thrown";
+  return FieldError("", "");
 }
 
 }  // namespace gaitsynth::render::testing

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "render/render.hpp"
+#include "tests/render/render_test_support.hpp"
 #include "tests/render/synthetic_trajectory.hpp"
 
 namespace gaitsynth::render {
@@ -11,16 +12,7 @@ namespace {
 using ::testing::HasSubstr;
 using testing::synthetic_trajectory;
 
-template <typename F>
-FieldError field_error(F f) {
-  try {
-    f();
-  } catch (const FieldError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no FieldError thrown";
-  return FieldError("", "");
-}
+using testing::field_error;
 
 RenderOptions sized(int width, int height) {
   RenderOptions o;

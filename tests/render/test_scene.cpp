@@ -12,17 +12,7 @@ using ::testing::HasSubstr;
 using testing::synthetic_sweep;
 using testing::synthetic_trajectory;
 
-// The FieldError thrown by f, or a test failure.
-template <typename F>
-FieldError field_error(F f) {
-  try {
-    f();
-  } catch (const FieldError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no FieldError thrown";
-  return FieldError("", "");
-}
+using testing::field_error;
 
 TEST(Scene, ReadsPhasesAndHalfStepsFromTheSupportLabels) {
   const GaitScene scene = gait_scene_from_json(synthetic_trajectory());
