@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "render/scene.hpp"
+#include "tests/render/render_test_support.hpp"
 #include "tests/render/synthetic_trajectory.hpp"
 
 namespace gaitsynth::render {
