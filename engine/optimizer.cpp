@@ -20,6 +20,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Diagnostics on stderr: GAITSYNTH_DEBUG_OPT (one line per stage), GAITSYNTH_DEBUG_EVAL (per evaluation).
+const bool kDebugStages = std::getenv("GAITSYNTH_DEBUG_OPT") != nullptr;
+const bool kDebugEvaluations = std::getenv("GAITSYNTH_DEBUG_EVAL") != nullptr;
+
 // Typical size of each parameter around a point: the optimizer works on x = (p − p_start) / scale.
 // The two α̇ take the size of their own value (slow gaits have slow α̇: a fixed scale leaves
 // SLSQP badly conditioned there).
@@ -134,7 +138,7 @@ class Problem {
     if (mode_ == Mode::kFull && e_.defined) last_defined_ = p, have_defined_ = true;
     have_ = true;
     ++evaluations_;
-    if (std::getenv("GAITSYNTH_DEBUG_EVAL")) {
+    if (kDebugEvaluations) {
       double worst = -1e300;
       for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + row_margin_[r]);
       for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r]));
@@ -274,6 +278,9 @@ struct Driver {
   Clock::time_point start = Clock::now();
   long evaluations = 0;
   int start_index = 0;
+  // The exact-law, dense-grid evaluator every answer is checked with, built once per run.
+  const GaitEvaluator verifier{request.robot, request.limits, verification_settings(request)};
+  Evaluation verified = verifier.make_evaluation();
 
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - start).count(); }
   double remaining() const { return request.solver.time_limit_s - elapsed(); }
@@ -417,7 +424,7 @@ struct Driver {
     }
     if (out.cancelled) out.timed_out = false;
     out.evaluations = problem.evaluations();
-    if (std::getenv("GAITSYNTH_DEBUG_OPT")) {
+    if (kDebugStages) {
       Evaluation e = ev.make_evaluation();
       ev.evaluate(out.p, e);
       std::string worst;
@@ -432,9 +439,9 @@ struct Driver {
   }
 
   // Verification: exact friction law, dense grid.
-  void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr) const {
-    const GaitEvaluator ev(request.robot, request.limits, verification_settings(request));
-    Evaluation e = ev.make_evaluation();
+  void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr) {
+    const GaitEvaluator& ev = verifier;
+    Evaluation& e = verified;
     ev.evaluate(p, e);
     r.parameters = p;
     r.defined = e.defined;
@@ -611,10 +618,7 @@ OptimizeResult optimize(const OptimizeRequest& request, const ProgressCallback& 
   for (int k = 1; k <= request.solver.multistart && !driver.stop_requested(); ++k) {
     driver.start_index = k;
     OptimizeResult r = driver.from_start(perturbed_guess(guess_ev, default_guess, 1.0, rng));
-    if (better(r, best)) {
-      const std::string status = r.status;
-      best = r;
-    }
+    if (better(r, best)) best = r;
   }
   best.evaluations = driver.evaluations;
   best.elapsed_s = driver.elapsed();
