@@ -71,6 +71,7 @@ class SingleSupportClock {
   Eigen::VectorXd phi_integral_, time_integral_;
 };
 
+// Offsets of the samples inside one phase: every dt from 0, then the phase's end itself.
 std::vector<double> phase_times(double duration, double dt) {
   std::vector<double> t;
   for (int i = 0;; ++i) {
@@ -80,6 +81,23 @@ std::vector<double> phase_times(double duration, double dt) {
   }
   t.push_back(duration);
   return t;
+}
+
+// The instants where the phases meet, computed once: boundary 2k starts half step k's SS,
+// boundary 2k+1 its DS. Every sample time is taken from these (start + offset, capped below the
+// next boundary, the phase's last sample the next boundary itself), so time never decreases and a
+// phase boundary is the same double in both phases, however far the trajectory runs.
+std::vector<double> phase_boundaries(int half_steps, double ss_duration, double ds_duration) {
+  std::vector<double> b(2 * static_cast<std::size_t>(half_steps) + 1);
+  const double period = ss_duration + ds_duration;
+  for (int k = 0; k <= half_steps; ++k) b[2 * k] = k * period;
+  for (int k = 0; k < half_steps; ++k) b[2 * k + 1] = std::min(b[2 * k] + ss_duration, b[2 * k + 2]);
+  return b;
+}
+
+// Time of the sample at `offset` in the phase [start, end], `offset == duration` for its last one.
+double sample_time(double start, double end, double offset, bool last) {
+  return last ? end : std::min(start + offset, end);
 }
 
 // Chain state → world-frame sample with legs named a and b.
@@ -155,26 +173,32 @@ Trajectory sample_trajectory(const GaitEvaluator& ev, const Parameters& p, int h
   const std::vector<double> ss_times = phase_times(clock.duration(), dt);
   const std::vector<double> ds_times = phase_times(g.T_ds, dt);
 
+  const std::vector<double> boundary = phase_boundaries(half_steps, clock.duration(), g.T_ds);
+
   NodeState<double> st;
   Eigen::Matrix<double, 5, 1> q;
   for (int k = 0; k < half_steps; ++k) {
     const bool stance_is_a = (k % 2 == 0);
     const double x0 = k * g.d;
-    const double t0 = k * (clock.duration() + g.T_ds);
-    for (const double t : ss_times) {
+    const double ss_start = boundary[2 * k], ds_start = boundary[2 * k + 1], next_start = boundary[2 * k + 2];
+    for (std::size_t i = 0; i < ss_times.size(); ++i) {
+      const double t = ss_times[i];
       const double x = (t <= 0) ? 1.0 : (t >= clock.duration() ? -1.0 : clock.x_at(t));
       clock.state_at(x, st, q);
-      TrajectorySample s = to_sample(m, st, q, stance_is_a, x0, t0 + t);
+      TrajectorySample s = to_sample(m, st, q, stance_is_a, x0,
+                                     sample_time(ss_start, ds_start, t, i + 1 == ss_times.size()));
       s.support = stance_is_a ? Support::kLegA : Support::kLegB;
       s.half_step = k;
       traj.samples.push_back(s);
     }
-    for (const double t : ds_times) {
+    for (std::size_t i = 0; i < ds_times.size(); ++i) {
+      const double t = ds_times[i];
       double reach;
       detail::ds_kinematics(m, ev.limits(), g, t, st, q, reach);
       detail::ds_dynamics(m, ev.limits(), ev.settings(), g.d, st);
       // DS: leg 1 is the front leg, the SS swing leg, its foot at x0 + d
-      TrajectorySample s = to_sample(m, st, q, !stance_is_a, x0 + g.d, t0 + clock.duration() + t);
+      TrajectorySample s = to_sample(m, st, q, !stance_is_a, x0 + g.d,
+                                     sample_time(ds_start, next_start, t, i + 1 == ds_times.size()));
       s.support = Support::kDouble;
       s.half_step = k;
       traj.samples.push_back(s);
