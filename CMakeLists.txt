@@ -13,6 +13,11 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+option(GAITSYNTH_WERROR "treat warnings as errors (CI)" OFF)
+if(GAITSYNTH_WERROR)
+  add_compile_options(-Werror)
+endif()
+option(GAITSYNTH_TESTS "build the tests and benchmarks (GoogleTest, Google Benchmark)" ON)
 option(GAITSYNTH_RENDER "build the render layer" ON)
 option(GAITSYNTH_SERVER "build the server layer" ON)
 
@@ -21,8 +26,10 @@ find_package(NLopt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
-find_package(GTest REQUIRED)
-find_package(benchmark REQUIRED)
+if(GAITSYNTH_TESTS)
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+endif()
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -46,8 +53,10 @@ if(RENDER_SOURCES AND GAITSYNTH_RENDER)
   find_package(PNG REQUIRED)
   find_package(GIF REQUIRED)
   add_library(gaitsynth_render STATIC ${RENDER_SOURCES})
+  # OSMesa and EGL are opened at run time (render/shared_library.hpp): headers only here
+  target_include_directories(gaitsynth_render PRIVATE ${OSMESA_INCLUDE_DIRS} ${EGL_INCLUDE_DIRS})
   target_link_libraries(gaitsynth_render PUBLIC gaitsynth_engine_io
-    PRIVATE PkgConfig::OSMESA PkgConfig::EGL PkgConfig::FREETYPE PNG::PNG GIF::GIF)
+    PRIVATE PkgConfig::FREETYPE PNG::PNG GIF::GIF ${CMAKE_DL_LIBS})
 endif()
 
 # --- server: HTTP, jobs, storage -----------------------------------------------------------------
@@ -83,6 +92,10 @@ foreach(layer render server)
     target_compile_definitions(gaitsynth PRIVATE GAITSYNTH_HAS_${LAYER}=1)
   endif()
 endforeach()
+
+if(NOT GAITSYNTH_TESTS)
+  return()
+endif()
 
 # --- tests: one GoogleTest executable per layer, mirroring the source tree -------------------------
 enable_testing()

@@ -1,17 +1,36 @@
-// The OSMesa backend: Mesa's off-screen library (gallium llvmpipe in Debian 12's libosmesa6).
+// The OSMesa backend: Mesa's off-screen library (gallium llvmpipe in Debian 12's libosmesa6),
+// opened at the first draw (render/shared_library.hpp); the header gives the types only.
 #include <GL/osmesa.h>
 
 #include <array>
 #include <stdexcept>
 
 #include "render/gl_context.hpp"
+#include "render/shared_library.hpp"
 
 namespace gaitsynth::render {
 namespace {
 
+// The five OSMesa entry points this backend calls, resolved once per process.
+struct OsMesaApi {
+  SharedLibrary library{"libOSMesa.so.8", "libosmesa6"};
+  decltype(&OSMesaCreateContextAttribs) create_context_attribs =
+      library.function<decltype(&OSMesaCreateContextAttribs)>("OSMesaCreateContextAttribs");
+  decltype(&OSMesaDestroyContext) destroy_context =
+      library.function<decltype(&OSMesaDestroyContext)>("OSMesaDestroyContext");
+  decltype(&OSMesaMakeCurrent) make_current = library.function<decltype(&OSMesaMakeCurrent)>("OSMesaMakeCurrent");
+  decltype(&OSMesaGetProcAddress) get_proc_address =
+      library.function<decltype(&OSMesaGetProcAddress)>("OSMesaGetProcAddress");
+};
+
+const OsMesaApi& osmesa() {
+  static const OsMesaApi api;  // a failure throws again at the next attempt (the static stays unset)
+  return api;
+}
+
 class OsMesaContext final : public GlContext {
  public:
-  OsMesaContext() {
+  OsMesaContext() : api_(osmesa()) {
     const int attributes[] = {OSMESA_FORMAT,
                               OSMESA_RGBA,
                               OSMESA_DEPTH_BITS,
@@ -27,20 +46,21 @@ class OsMesaContext final : public GlContext {
                               OSMESA_CONTEXT_MINOR_VERSION,
                               3,
                               0};
-    context_ = OSMesaCreateContextAttribs(attributes, nullptr);
+    context_ = api_.create_context_attribs(attributes, nullptr);
     if (!context_) throw std::runtime_error("OSMesa: cannot create a GL 3.3 core context (libosmesa6)");
   }
-  ~OsMesaContext() override { OSMesaDestroyContext(context_); }
+  ~OsMesaContext() override { api_.destroy_context(context_); }
 
   void make_current() override {
     // the default framebuffer is a token 4x4 buffer: everything is drawn into an FBO
-    if (!OSMesaMakeCurrent(context_, buffer_.data(), GL_UNSIGNED_BYTE, 4, 4))
+    if (!api_.make_current(context_, buffer_.data(), GL_UNSIGNED_BYTE, 4, 4))
       throw std::runtime_error("OSMesa: OSMesaMakeCurrent failed");
   }
-  void release() override { OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0); }
-  GlProc proc_address(const char* name) override { return reinterpret_cast<GlProc>(OSMesaGetProcAddress(name)); }
+  void release() override { api_.make_current(nullptr, nullptr, 0, 0, 0); }
+  GlProc proc_address(const char* name) override { return reinterpret_cast<GlProc>(api_.get_proc_address(name)); }
 
  private:
+  const OsMesaApi& api_;
   OSMesaContext context_ = nullptr;
   std::array<unsigned char, 4 * 4 * 4> buffer_{};
 };
