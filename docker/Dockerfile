@@ -4,23 +4,24 @@
 #   docker build -f docker/Dockerfile -t gaitsynth .
 #   docker run -d -p 127.0.0.1:8080:8080 -e GAITSYNTH_TOKEN=... -v gaitsynth-data:/data gaitsynth
 #
-# See docker/README.md. The packages come only from scripts/install-deps.sh (scripts/packages.txt
-# here, scripts/packages-runtime.txt in the runtime stage); tests/scripts/deploy.sh checks this file
-# against those lists and the runtime list against `ldd` of the built binary.
+# See docker/README.md. The packages come only from scripts/install-deps.sh (scripts/packages.txt,
+# the build list, here; scripts/packages-runtime.txt in the runtime stage; the test tools of
+# scripts/packages-test.txt are never installed); tests/scripts/deploy.sh checks this file against
+# those lists and the runtime list against `ldd` of the built binary.
 
-# ---- build: the -dev packages, then scripts/build.sh exactly as a checkout does ----------------
+# ---- build: the -dev packages, then scripts/build.sh as a checkout does, without the tests -----
 FROM debian:bookworm-slim AS build
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 WORKDIR /src
 # The package lists first: this layer is rebuilt only when they change.
 COPY scripts/install-deps.sh scripts/packages.txt scripts/
-RUN bash scripts/install-deps.sh \
+RUN bash scripts/install-deps.sh --build \
  && rm -rf /var/lib/apt/lists/*
 COPY . .
 # `rm -rf build`: a build tree copied from a checkout (legacy builder, no .dockerignore) would
 # point CMake at the wrong source directory.
 RUN rm -rf build \
- && bash scripts/build.sh --target gaitsynth \
+ && GAITSYNTH_TESTS=OFF bash scripts/build.sh --target gaitsynth \
  && ./build/gaitsynth robot > /dev/null
 
 # ---- runtime: only the libraries the binary links and loads ----------------------------------

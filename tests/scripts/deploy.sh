@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Deployment checks that need no Docker engine (issue 7). Registered with CTest by CMakeLists.txt:
+# Deployment checks that need no Docker engine (docker/README.md). Registered with CTest by CMakeLists.txt:
 #   bash tests/scripts/deploy.sh <gaitsynth-binary> <source-dir>
 #
 # 1. docker/Dockerfile installs exactly the lists of scripts/install-deps.sh: the build stage
-#    scripts/packages.txt (`install-deps.sh --list`), the runtime stage scripts/packages-runtime.txt
+#    scripts/packages.txt (`install-deps.sh --build --list`, never the test tools), the runtime stage scripts/packages-runtime.txt
 #    (`install-deps.sh --runtime --list`); plus the image's other rules (Debian 12, non-root USER,
 #    VOLUME, EXPOSE, HEALTHCHECK, token, apt lists removed...), docker/compose.yaml, and the
 #    configuration table of docker/README.md against `gaitsynth serve --help`.
@@ -63,19 +63,20 @@ json_words() {
 }
 
 # Packages installed by one shell command line of a RUN: the lists of install-deps.sh calls
-# ("@full" / "@runtime") and the names given to apt-get/apt install.
+# ("@full" / "@build" / "@runtime") and the names given to apt-get/apt install.
 packages_of_run() {
   local cmd words i j
   while IFS= read -r cmd; do
     read -ra words <<<"$cmd"
     for ((i = 0; i < ${#words[@]}; i++)); do
       if [[ ${words[i]} =~ (^|/)install-deps\.sh$ ]]; then
-        local runtime=0 list=0
+        local which=full list=0
         for ((j = i + 1; j < ${#words[@]}; j++)); do
-          [[ ${words[j]} == --runtime ]] && runtime=1
+          [[ ${words[j]} == --runtime ]] && which=runtime
+          [[ ${words[j]} == --build ]] && which=build
           [[ ${words[j]} == --list ]] && list=1
         done
-        ((list)) || { ((runtime)) && echo "@runtime" || echo "@full"; }
+        ((list)) || echo "@$which"
         break
       fi
       if [[ ${words[i]} =~ ^(apt-get|apt|aptitude)$ ]]; then
@@ -419,6 +420,7 @@ trap cleanup EXIT
 trap 'exit 143' TERM INT
 
 mapfile -t full_list < <(bash "$install_deps" --list)
+mapfile -t build_list < <(bash "$install_deps" --build --list)
 mapfile -t runtime_list < <(bash "$install_deps" --runtime --list)
 ((${#full_list[@]} > 0 && ${#runtime_list[@]} > 0)) || { echo "FAIL  install-deps.sh --list gave nothing"; exit 1; }
 
@@ -484,6 +486,7 @@ for ins in "${instructions[@]}"; do
         for want in $(grep '^@' <<<"$pk"); do
           listfile="scripts/packages.txt"
           [[ $want == @runtime ]] && listfile="scripts/packages-runtime.txt"
+          [[ $want == @full ]] && fail "stage $s installs the test tools too (install-deps.sh without --build): the build stage needs --build"
           # shellcheck disable=SC2086
           if copied_by scripts/install-deps.sh ${stage_copies[$s]:-} && copied_by "$listfile" ${stage_copies[$s]:-}; then
             pass "stage $s: install-deps.sh and $listfile are copied in before they are used"
@@ -534,6 +537,7 @@ expand_pkgs() {  # the @full/@runtime markers replaced by the lists
   while IFS= read -r line; do
     case "$line" in
       @full) printf '%s\n' "${full_list[@]}" ;;
+      @build) printf '%s\n' "${build_list[@]}" ;;
       @runtime) printf '%s\n' "${runtime_list[@]}" ;;
       "") ;;
       *) echo "$line" ;;
@@ -546,8 +550,8 @@ for ((s = 1; s <= stages; s++)); do
     compare_sets "runtime stage '${stage_name[$s]}' vs \`install-deps.sh --runtime --list\` (scripts/packages-runtime.txt)" \
       "$(printf '%s\n' "${runtime_list[@]}")" "$got"
   elif [[ -n $got ]]; then
-    compare_sets "build stage '${stage_name[$s]}' vs \`install-deps.sh --list\` (scripts/packages.txt)" \
-      "$(printf '%s\n' "${full_list[@]}")" "$got"
+    compare_sets "build stage '${stage_name[$s]}' vs \`install-deps.sh --build --list\` (scripts/packages.txt)" \
+      "$(printf '%s\n' "${build_list[@]}")" "$got"
   fi
 done
 ((build_runs)) && pass "the build stage builds with scripts/build.sh (as the README does)" ||
