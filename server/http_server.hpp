@@ -1,6 +1,6 @@
 // The HTTP edge of the service, on cpp-httplib 0.11.4 (Debian's), hardened against what that
 // version leaves open:
-// - our own connection loop (HttpServer::Guarded overrides process_and_close_socket) so that a
+// - our own connection loop (GuardedServer in http_transport.hpp overrides process_and_close_socket) so that a
 //   response to a rejected, unread body really closes the connection (0.11.4 keeps it alive and
 //   would parse the body as the next request), with a byte budget and a deadline per request;
 // - a bounded connection queue: beyond --max-connections a connection gets 503 at once;
@@ -39,8 +39,6 @@ class HttpServer {
   bool listen();
   // Stops accepting, ends event streams, and returns once in-flight requests are answered.
   void stop();
-
-  class Guarded;  // the httplib::Server with our connection loop (http_server.cpp)
 
  private:
   struct Impl;

@@ -8,6 +8,7 @@
 #include "engine/io/documents.hpp"
 #include "server/http_util.hpp"
 #include "server/job_document.hpp"
+#include "server/job_errors.hpp"
 #include "server/log.hpp"
 
 namespace gaitsynth::server {
@@ -66,22 +67,31 @@ RecoveryReport JobManager::start() {
   return report;
 }
 
+namespace {
+
+// The warm start names a job whose gait cannot be used.
+JobError unusable_warm_start(const std::string& what) {
+  return JobError(JobErrorKind::kBadRequest, "invalid_field", "warm_start: " + what, "warm_start");
+}
+
+}  // namespace
+
 json JobManager::resolve_warm_start(const std::string& id) {
   const auto source = storage_.job(id);
-  if (!source) throw bad_field("warm_start", "there is no job " + id);
+  if (!source) throw unusable_warm_start("there is no job " + id);
   if (source->kind != JobKind::kOptimize)
-    throw bad_field("warm_start", "job " + id + " is a sweep; warm starts take the gait of a single-speed job");
+    throw unusable_warm_start("job " + id + " is a sweep; warm starts take the gait of a single-speed job");
   if (!is_finished(source->status))
-    throw ApiError(409, "warm_start_not_finished",
+    throw JobError(JobErrorKind::kConflict, "warm_start_not_finished",
                    "warm_start: job " + id + " is " + to_string(source->status) + "; wait until it has succeeded",
                    "warm_start");
   if (source->status != JobStatus::kSucceeded)
-    throw bad_field("warm_start", "job " + id + " " + to_string(source->status) + "; it has no gait to start from");
+    throw unusable_warm_start("job " + id + " " + to_string(source->status) + "; it has no gait to start from");
   const auto result = storage_.result(id);
-  if (!result) throw bad_field("warm_start", "job " + id + " has no stored result");
+  if (!result) throw unusable_warm_start("job " + id + " has no stored result");
   const json doc = json::parse(result->document, nullptr, false);
   if (!doc.is_object() || !doc.value("defined", false) || !doc.contains("parameters"))
-    throw bad_field("warm_start", "the gait of job " + id + " is undefined (no half step exists there)");
+    throw unusable_warm_start("the gait of job " + id + " is undefined (no half step exists there)");
   return doc["parameters"];
 }
 
@@ -91,16 +101,14 @@ JobRecord JobManager::submit(const JobRequest& request) {
   {
     std::lock_guard lock(mutex_);
     if (stopping_) {
-      ApiError e(503, "shutting_down", "the server is shutting down; submit again after it restarts");
-      e.retry_after_s = 10;
-      throw e;
+      throw JobError(JobErrorKind::kUnavailable, "shutting_down",
+                     "the server is shutting down; submit again after it restarts", "", 10);
     }
     if (queue_.size() >= static_cast<std::size_t>(config_.queue_length)) {
       metrics_.queue_rejected++;
-      ApiError e(503, "queue_full",
-                 "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later");
-      e.retry_after_s = retry_after_s();
-      throw e;
+      throw JobError(JobErrorKind::kQueueFull, "queue_full",
+                     "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later", "",
+                     retry_after_s());
     }
   }
   JobRecord record;
@@ -166,8 +174,8 @@ JobRecord JobManager::cancel(const std::string& id) {
   if (it == active_.end()) {
     lock.unlock();
     const auto stored = storage_.job(id);
-    if (!stored) throw not_found("there is no job " + id);
-    throw ApiError(409, "already_finished", "job " + id + " has already " +
+    if (!stored) throw JobError(JobErrorKind::kNotFound, "not_found", "there is no job " + id);
+    throw JobError(JobErrorKind::kConflict, "already_finished", "job " + id + " has already " +
                                                 (stored->status == JobStatus::kCancelled ? std::string("been cancelled")
                                                                                          : std::string("finished: ") +
                                                                                                to_string(stored->status)));
@@ -207,10 +215,10 @@ void JobManager::remove(const std::string& id) {
   {
     std::lock_guard lock(mutex_);
     if (const auto it = active_.find(id); it != active_.end())
-      throw ApiError(409, "job_active",
+      throw JobError(JobErrorKind::kConflict, "job_active",
                      "job " + id + " is " + to_string(it->second->record.status) + "; cancel it before deleting it");
   }
-  if (!storage_.remove(id)) throw not_found("there is no job " + id);
+  if (!storage_.remove(id)) throw JobError(JobErrorKind::kNotFound, "not_found", "there is no job " + id);
   {
     std::lock_guard lock(mutex_);
     ++deletions_;

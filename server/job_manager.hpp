@@ -20,6 +20,7 @@
 #include "engine/optimizer.hpp"
 #include "server/cache.hpp"
 #include "server/config.hpp"
+#include "server/job_errors.hpp"
 #include "server/job.hpp"
 #include "server/metrics.hpp"
 #include "server/requests.hpp"
@@ -43,8 +44,9 @@ class JobManager {
   // Recovers jobs interrupted by a crash, queues every queued job and starts the workers.
   RecoveryReport start();
 
-  // Stores and queues a validated request. Throws ApiError: 503 + Retry-After when the queue is
-  // full or the server is stopping, 400/409 for an unusable warm start.
+  // Stores and queues a validated request. Throws JobError: kQueueFull or kUnavailable (with a
+  // retry time) when the queue is full or the service is stopping, kBadRequest / kConflict for an
+  // unusable warm start.
   JobRecord submit(const JobRequest& request);
 
   // The job with live progress, nullopt when unknown.
@@ -52,9 +54,9 @@ class JobManager {
   JobPage list(const ListQuery& query);
 
   // Cancels a queued job at once, or asks a running one to stop (it becomes `cancelled` when its
-  // worker returns, within one evaluation). Throws ApiError 404 / 409 (already finished).
+  // worker returns, within one evaluation). Throws JobError kNotFound / kConflict (already finished).
   JobRecord cancel(const std::string& id);
-  // Deletes a finished job and its result. Throws ApiError 404 / 409 (queued or running).
+  // Deletes a finished job and its result. Throws JobError kNotFound / kConflict (queued or running).
   void remove(const std::string& id);
 
   // Waits until the job's version differs from `seen`, `timeout` passes or the manager stops.
