@@ -51,7 +51,14 @@ int run(const RenderArgs& a) {
   options.frame_interval = a.frame_interval;
   options.backend = render::parse_backend(a.backend);
   try {
-    if (!a.limits.empty()) options.limits = render::gait_limits_from_json(read_json_file(a.limits, "--limits"));
+    if (!a.limits.empty()) {
+      // a partial limits document changes only the fields it gives, on top of the trajectory's own
+      render::GaitLimits base;
+      if (!a.trajectory.empty())
+        if (const json t = read_json_file(a.trajectory, "--trajectory"); t.is_object() && t.contains("limits"))
+          base = render::gait_limits_from_json(t["limits"]);
+      options.limits = render::gait_limits_from_json(read_json_file(a.limits, "--limits"), base);
+    }
     render::validate(options);
     std::vector<std::uint8_t> bytes;
     std::string out, out_option;

@@ -170,6 +170,7 @@ Trajectory sample_trajectory(const GaitEvaluator& ev, const Parameters& p, int h
   traj.ds_duration = g.T_ds;
   traj.criterion = e.criterion;
   traj.half_steps = half_steps;
+  traj.limits = ev.limits();
   const std::vector<double> ss_times = phase_times(clock.duration(), dt);
   const std::vector<double> ds_times = phase_times(g.T_ds, dt);
 

@@ -33,6 +33,7 @@ struct TrajectorySample {
 struct Trajectory {
   double speed = 0, step_length = 0, ss_duration = 0, ds_duration = 0, criterion = 0;
   int half_steps = 0;
+  Limits limits;  // the evaluator's: what the gait was planned against (drawn by the renderer)
   std::vector<TrajectorySample> samples;
 };
 

@@ -66,9 +66,9 @@ DrawList draw_figure(const GaitScene& scene, std::size_t frame, const RenderOpti
   if (options.decorations) {
     draw_ground(list, camera, r, size, font);
     // the swing foot must stay above y_max·(1 − x²/d²), x from the stance foot (SPEC §1)
-    if (s.support != Support::both) {
+    if (const GaitLimits* limits = limits_of(scene, options); limits && s.support != Support::both) {
       const std::size_t stance = s.support == Support::a ? kLegA : kLegB;
-      const double d = scene.step_length, y_max = options.limits.swing_clearance;
+      const double d = scene.step_length, y_max = limits->swing_clearance;
       std::vector<Vec2> parabola;
       for (int i = 0; i <= 48; ++i) {
         const double x = -d + 2.0 * d * i / 48.0;

@@ -122,7 +122,10 @@ void validate(const RenderOptions& options) {
     throw FieldError("width", std::to_string(options.width) + "x" + std::to_string(options.height) + " is " +
                                   std::to_string(pixels) + " pixels, more than the limit of " +
                                   std::to_string(kMaxImagePixels));
-  const GaitLimits& l = options.limits;
+  if (options.limits) validate(*options.limits);
+}
+
+void validate(const GaitLimits& l) {
   if (l.torque_template.empty()) throw FieldError("limits.torque_template", "expected at least one [ω, Γmax] point");
   if (l.torque_template.front()[0] != 0.0)
     throw FieldError("limits.torque_template[0]", "the first point must be at ω = 0");
@@ -143,8 +146,9 @@ void validate(const RenderOptions& options) {
 
 GaitLimits gait_limits_from_json(const nlohmann::json& document, const GaitLimits& base) {
   const nlohmann::json* doc = &document;
-  if (document.is_object() && document.value("schema", "") == "gaitsynth.result/1") {
-    if (!document.contains("limits")) throw FieldError("limits", "the result document has no limits");
+  const std::string schema = document.is_object() ? document.value("schema", "") : "";
+  if (schema == "gaitsynth.result/1" || schema == "gaitsynth.trajectory/1") {
+    if (!document.contains("limits")) throw FieldError("limits", "the " + schema + " document has no limits");
     doc = &document["limits"];
   }
   if (!doc->is_object()) throw FieldError("limits", "expected an object");
@@ -168,9 +172,7 @@ GaitLimits gait_limits_from_json(const nlohmann::json& document, const GaitLimit
       out.torque_template.push_back({p[0].get<double>(), p[1].get<double>()});
     }
   }
-  RenderOptions check;
-  check.limits = out;
-  validate(check);
+  validate(out);
   return out;
 }
 
@@ -253,13 +255,24 @@ bool plot_takes_sweep(std::string_view name) {
   return name == "criterion-speed";
 }
 
+const GaitLimits* limits_of(const GaitScene& scene, const RenderOptions& options) {
+  if (options.limits) return &*options.limits;
+  return scene.limits ? &*scene.limits : nullptr;
+}
+
+const GaitLimits& drawn_limits(const GaitScene& scene, const RenderOptions& options, std::string_view what) {
+  if (const GaitLimits* l = limits_of(scene, options)) return *l;
+  throw FieldError("limits", "the " + std::string(what) +
+                                 " plot draws the limits, and the trajectory document carries none (give a limits document)");
+}
+
 namespace {
 
 Chart make_chart(std::string_view name, const nlohmann::json& document, const RenderOptions& options) {
   if (plot_takes_sweep(name)) return criterion_speed_chart(sweeps_from_json(document));
   const GaitScene scene = gait_scene_from_json(document);
-  if (name == "torque-velocity") return torque_velocity_chart(scene, options.limits);
-  if (name == "normal-forces") return normal_forces_chart(scene, options.limits);
+  if (name == "torque-velocity") return torque_velocity_chart(scene, drawn_limits(scene, options, name));
+  if (name == "normal-forces") return normal_forces_chart(scene, drawn_limits(scene, options, name));
   if (name == "joints") return joints_chart(scene);
   return alpha_chart(scene);
 }

@@ -14,11 +14,13 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "render/scene.hpp"
 
@@ -39,20 +41,13 @@ bool backend_available(Backend backend, std::string* reason = nullptr);
 // GL_RENDERER / GL_VERSION of the calling thread's context, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".
 std::string backend_description(Backend backend);
 
-// Limits a gait is drawn against: the motor template of the torque/velocity plot, the minimum
-// normal force line and the swing-clearance parabola. Defaults are the SPEC's (§3); the server
-// fills them from a job's limits when they were overridden.
-struct GaitLimits {
-  std::vector<std::array<double, 2>> torque_template{{0.0, 140.0}, {12.0, 140.0}};  // [[ω rad/s, Γmax N·m]]
-  double max_joint_rate = 12.0;                                                     // rad/s
-  double min_normal_force = 20.0;                                                   // N
-  double swing_clearance = 0.05;                                                    // y_max, m
-};
-
 // Reads torque_template, max_joint_rate, min_normal_force and swing_clearance from a
-// `gaitsynth.limits/1` document (or the "limits" of a `gaitsynth.result/1`); absent fields keep
-// `base`, other fields are ignored (they are the engine's). Throws FieldError("limits.<field>", ...).
+// `gaitsynth.limits/1` document (or the "limits" of a `gaitsynth.result/1` or
+// `gaitsynth.trajectory/1`); absent fields keep `base`, other fields are ignored (they are the
+// engine's). The result must be complete. Throws FieldError("limits.<field>", ...).
 GaitLimits gait_limits_from_json(const nlohmann::json& document, const GaitLimits& base = {});
+// Throws FieldError("limits.<field>", ...) unless every field is present and admissible.
+void validate(const GaitLimits& limits);
 
 // Size limits, checked by validate(). Units: pixels, seconds, frames.
 constexpr int kMinImageSize = 32;
@@ -67,8 +62,13 @@ struct RenderOptions {
   Backend backend = Backend::osmesa;
   double frame_interval = 0.04;  // s between GIF frames, [0.02, 1] (GIF delays are in 1/100 s, ≥ 2)
   bool decorations = true;       // frames: ground, ticks, text, CoM, contacts, clearance; false = figure only
-  GaitLimits limits;
+  std::optional<GaitLimits> limits;  // instead of the limits the trajectory document carries
 };
+
+// The limits drawn for a scene: the options' override, else the document's; nullptr when neither.
+const GaitLimits* limits_of(const GaitScene& scene, const RenderOptions& options);
+// The same, for a drawing that cannot do without them: throws FieldError("limits", ...) naming `what`.
+const GaitLimits& drawn_limits(const GaitScene& scene, const RenderOptions& options, std::string_view what);
 
 // One numeric option, documented once: validation messages (and the server's docs) come from here.
 struct OptionField {

@@ -1,5 +1,7 @@
 #include "render/scene.hpp"
 
+#include "render/render.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -138,6 +140,7 @@ GaitScene gait_scene_from_json(const json& document) {
                                         std::to_string(scene.samples[k - 1].t) + ")");
   }
   if (!(scene.duration() > 0)) throw FieldError("samples", "the trajectory has zero duration");
+  if (document.contains("limits")) scene.limits = gait_limits_from_json(document["limits"]);
 
   // phases: maximal runs of equal support; SS then DS is one half step
   int single_supports = 0;

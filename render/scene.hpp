@@ -5,10 +5,13 @@
 
 #include <array>
 #include <cstddef>
-#include <nlohmann/json.hpp>
+#include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace gaitsynth::render {
 
@@ -58,6 +61,17 @@ struct GaitPhase {
   int half_step = 0;  // 0-based; SS then DS make a half step
 };
 
+// Limits a gait is drawn against: the motor template of the torque/velocity plot, the minimum
+// normal force line and the swing-clearance parabola. They come from the documents — the
+// "limits" a trajectory carries, or a limits document given explicitly — never from a copy of
+// the defaults here.
+struct GaitLimits {
+  std::vector<std::array<double, 2>> torque_template;  // [[ω rad/s, Γmax N·m]], ω from 0 increasing
+  double max_joint_rate = std::numeric_limits<double>::quiet_NaN();    // rad/s
+  double min_normal_force = std::numeric_limits<double>::quiet_NaN();  // N
+  double swing_clearance = std::numeric_limits<double>::quiet_NaN();   // y_max, m
+};
+
 struct GaitScene {
   double speed = 0;        // m/s
   double step_length = 0;  // m
@@ -65,6 +79,7 @@ struct GaitScene {
   int half_steps = 0;
   std::vector<GaitSample> samples;  // t non-decreasing; a phase boundary appears twice
   std::vector<GaitPhase> phases;
+  std::optional<GaitLimits> limits;  // the document's "limits", when it has them
 
   double duration() const { return samples.back().t - samples.front().t; }
   const GaitPhase& phase_of(std::size_t sample) const;

@@ -91,10 +91,6 @@ render::RenderOptions render_options(const io::StoredGait& gait, const ImageQuer
   render::RenderOptions o;
   o.width = q.width;
   o.height = q.height;
-  o.limits.torque_template = gait.request.limits.torque_template;
-  o.limits.max_joint_rate = gait.request.limits.max_joint_rate;
-  o.limits.min_normal_force = gait.request.limits.min_normal_force;
-  o.limits.swing_clearance = gait.request.limits.swing_clearance;
   try {
     render::validate(o);
   } catch (const render::FieldError& e) {

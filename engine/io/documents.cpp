@@ -301,6 +301,7 @@ json trajectory_to_json(const Trajectory& traj, const Robot& robot) {
   doc["double_support_duration"] = traj.ds_duration;
   doc["criterion"] = traj.criterion;
   doc["half_steps"] = traj.half_steps;
+  doc["limits"] = limits_to_json(traj.limits);
   json samples = json::array();
   for (const TrajectorySample& s : traj.samples) {
     json j;

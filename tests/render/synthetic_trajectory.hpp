@@ -4,7 +4,8 @@
 // the clearance parabola, SS on leg a for even half steps and b for odd ones, each phase sampled
 // at a uniform dt and at both of its ends (so a phase boundary appears twice, SPEC §4).
 // Derivatives are finite differences; torques and reactions are smooth made-up values inside the
-// default limits. Nothing here comes from the engine: the renderer only needs the document.
+// default limits, which the document carries as its "limits". Nothing here comes from the engine:
+// the renderer only needs the document.
 #pragma once
 
 #include <algorithm>
@@ -76,6 +77,16 @@ inline SyntheticPose synthetic_pose(const SyntheticGait& g, int k, int phase, do
   const double mass = kTorsoMass + 2 * kFemurMass + 2 * kTibiaMass;
   p.com = {mx / mass, my / mass};
   return p;
+}
+
+// A `gaitsynth.limits/1` document with RABBIT's default limits (docs/method.md §3).
+inline nlohmann::json synthetic_limits() {
+  return {{"schema", "gaitsynth.limits/1"},
+          {"torque_template", {{0.0, 140.0}, {12.0, 140.0}}},
+          {"max_joint_rate", 12.0},
+          {"friction_coefficient", 0.7},
+          {"min_normal_force", 20.0},
+          {"swing_clearance", 0.05}};
 }
 
 inline nlohmann::json synthetic_trajectory(const SyntheticGait& g = {}) {
@@ -174,6 +185,7 @@ inline nlohmann::json synthetic_trajectory(const SyntheticGait& g = {}) {
           {"double_support_duration", g.double_support},
           {"criterion", criterion / (g.step_length * g.half_steps)},
           {"half_steps", g.half_steps},
+          {"limits", synthetic_limits()},
           {"samples", samples}};
 }
 

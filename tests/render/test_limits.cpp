@@ -11,6 +11,7 @@ namespace {
 
 using ::testing::HasSubstr;
 using testing::synthetic_trajectory;
+using testing::synthetic_limits;
 
 using testing::field_error;
 
@@ -76,13 +77,30 @@ TEST(Limits, RejectAFrameIndexOutOfRange) {
 
 TEST(Limits, RejectAnInvalidTemplate) {
   RenderOptions o;
-  o.limits.torque_template = {{1, 140}};
+  o.limits = gait_limits_from_json(synthetic_limits());
+  validate(o);
+  o.limits->torque_template = {{1, 140}};
   EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.torque_template[0]");
-  o.limits.torque_template = {{0, 140}, {0, 100}};
+  o.limits->torque_template = {{0, 140}, {0, 100}};
   EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.torque_template[1]");
-  o.limits.torque_template = {{0, 140}};
-  o.limits.max_joint_rate = 0;
+  o.limits->torque_template = {{0, 140}};
+  o.limits->max_joint_rate = 0;
   EXPECT_EQ(field_error([&] { validate(o); }).field(), "limits.max_joint_rate");
+}
+
+// The limits come from the documents: an incomplete limits document is refused, field by field,
+// and a plot that draws the limits refuses a trajectory that carries none.
+TEST(Limits, AreReadFromTheDocuments) {
+  nlohmann::json partial = synthetic_limits();
+  partial.erase("min_normal_force");
+  EXPECT_EQ(field_error([&] { gait_limits_from_json(partial); }).field(), "limits.min_normal_force");
+  EXPECT_EQ(gait_limits_from_json(partial, gait_limits_from_json(synthetic_limits())).min_normal_force, 20.0);
+  nlohmann::json traj = synthetic_trajectory();
+  traj["limits"]["min_normal_force"] = 35.0;
+  EXPECT_EQ(gait_limits_from_json(traj).min_normal_force, 35.0);
+  traj.erase("limits");
+  EXPECT_EQ(field_error([&] { render_plot("normal-forces", traj, RenderOptions{}); }).field(), "limits");
+  EXPECT_NO_THROW(render_plot("joints", traj, RenderOptions{}));
 }
 
 TEST(Limits, OptionFieldsDocumentTheRanges) {

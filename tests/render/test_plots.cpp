@@ -120,8 +120,8 @@ TEST(Plots, TicksAreRoundValuesInsideTheAxes) {
 
 TEST(Plots, MinimumNormalForceLineIsDrawnAtItsValue) {
   RenderOptions options;
-  options.limits.min_normal_force = 50.0;
-  const auto traj = synthetic_trajectory();
+  auto traj = synthetic_trajectory();
+  traj["limits"]["min_normal_force"] = 50.0;  // drawn from the document
   const PlotAxes axes = plot_axes("normal-forces", traj, options);
   const Image image = render_plot("normal-forces", traj, options);
   EXPECT_LE(axes.y_min, 0.0);  // forces are shown from zero
