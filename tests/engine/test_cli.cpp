@@ -13,6 +13,7 @@
 
 #include "engine/io/documents.hpp"
 #include "tests/engine/test_support.hpp"
+#include "tests/support/cli_runner.hpp"
 
 namespace gaitsynth::test {
 namespace {
@@ -21,47 +22,17 @@ namespace fs = std::filesystem;
 using io::json;
 using ::testing::HasSubstr;
 
-struct CommandRun {
-  int code = -1;
-  std::string out, err;
-};
-
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
     ASSERT_TRUE(fs::exists(GAITSYNTH_BINARY)) << GAITSYNTH_BINARY;
-    dir_ = fs::temp_directory_path() / ("gaitsynth_engine_cli_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
     const GaitEvaluator ev(rabbit(), default_limits(), EvaluationSettings{});
     write("guess.json", io::parameters_to_json(initial_guess(ev, 0.3)).dump(2));
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  void write(const std::string& name, const std::string& text) const { std::ofstream(dir_ / name) << text; }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  json read_json(const std::string& name) const {
-    std::ifstream in(dir_ / name);
-    return json::parse(in);
-  }
-  CommandRun run(const std::string& args) const {
-    const std::string err = path("stderr.txt");
-    const std::string command = std::string(GAITSYNTH_BINARY) + " " + args + " 2>" + err;
-    CommandRun r;
-    FILE* pipe = ::popen(command.c_str(), "r");
-    if (!pipe) return r;
-    char buf[4096];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, n);
-    const int status = ::pclose(pipe);
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream in(err);
-    std::stringstream s;
-    s << in.rdbuf();
-    r.err = s.str();
-    return r;
-  }
+  void write(const std::string& name, const std::string& text) const { sandbox_.write(name, text); }
+  std::string path(const std::string& name) const { return sandbox_.path(name); }
+  json read_json(const std::string& name) const { return json::parse(sandbox_.read_text(name)); }
+  CommandRun run(const std::string& args) const { return sandbox_.run(GAITSYNTH_BINARY, args); }
   // exit code 2, a single line on stderr naming `argument`
   void expect_usage_error(const std::string& args, const std::string& argument, const std::string& also = "") const {
     SCOPED_TRACE(args);
@@ -75,7 +46,7 @@ class Cli : public ::testing::Test {
     EXPECT_TRUE(r.out.empty()) << r.out;
   }
 
-  fs::path dir_;
+  CliSandbox sandbox_{"engine_cli"};
 };
 
 TEST_F(Cli, RobotPrintsTheDefaultRobotDocument) {

@@ -11,6 +11,7 @@
 
 #include "tests/render/render_test_support.hpp"
 #include "tests/render/synthetic_trajectory.hpp"
+#include "tests/support/cli_runner.hpp"
 
 namespace gaitsynth::render {
 namespace {
@@ -18,17 +19,12 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct CommandRun {
-  int code = -1;
-  std::string err;
-};
+using test::CommandRun;
 
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!fs::exists(GAITSYNTH_BINARY)) GTEST_SKIP() << "no gaitsynth binary at " << GAITSYNTH_BINARY;
-    dir_ = fs::temp_directory_path() / ("gaitsynth_render_cli_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
     write("traj.json", testing::synthetic_trajectory().dump());
     write("with.json", testing::synthetic_sweep(true).dump());
     write("without.json", testing::synthetic_sweep(false).dump());
@@ -36,29 +32,12 @@ class Cli : public ::testing::Test {
     bad["samples"][3].erase("com");
     write("bad.json", bad.dump());
   }
-  void TearDown() override {
-    std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
-  }
-  void write(const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::vector<std::uint8_t> read(const std::string& name) const {
-    std::ifstream in(dir_ / name, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
-  CommandRun run(const std::string& args) const {
-    const std::string err = path("stderr.txt");
-    const std::string command = std::string(GAITSYNTH_BINARY) + " render " + args + " >/dev/null 2>" + err;
-    const int status = std::system(command.c_str());
-    CommandRun r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream in(err);
-    std::stringstream s;
-    s << in.rdbuf();
-    r.err = s.str();
-    return r;
-  }
-  fs::path dir_;
+  void write(const std::string& name, const std::string& text) const { sandbox_.write(name, text); }
+  std::string path(const std::string& name) const { return sandbox_.path(name); }
+  std::vector<std::uint8_t> read(const std::string& name) const { return sandbox_.read_bytes(name); }
+  CommandRun run(const std::string& args) const { return sandbox_.run(GAITSYNTH_BINARY, "render " + args); }
+
+  test::CliSandbox sandbox_{"render_cli"};
 };
 
 TEST_F(Cli, WritesAFramePng) {
