@@ -50,7 +50,7 @@ std::string summary_line(const OptimizeResult& r, double speed) {
   std::snprintf(buf, sizeof buf,
                 "speed %.3f m/s  criterion %.6g N^2 m s  step %.4f m  T_ss %.4f s  T_ds %.4f s  feasible %s  (%s, %.2f s)",
                 speed, r.criterion, r.parameters[kStepLength], r.ss_duration, r.ds_duration,
-                r.feasible ? "yes" : "no", r.status.c_str(), r.elapsed_s);
+                r.feasible ? "yes" : "no", io::status_name(r.status), r.elapsed_s);
   return buf;
 }
 
@@ -63,13 +63,8 @@ std::vector<double> parse_speed_range(const std::string& text) {
     throw CLI::ValidationError("--speeds", "expected FROM:TO:STEP, got " + text);
   if (!(step > 0) || !(to >= from) || !(from > 0) || to > 3)
     throw CLI::ValidationError("--speeds", "need 0 < FROM <= TO <= 3 m/s and STEP > 0");
-  std::vector<double> speeds;
-  for (int i = 0;; ++i) {
-    const double v = from + i * step;
-    if (v > to + 1e-9) break;
-    speeds.push_back(v);
-    if (speeds.size() > 200) throw CLI::ValidationError("--speeds", "at most 200 speeds");
-  }
+  if (to - from > 200 * step) throw CLI::ValidationError("--speeds", "at most 200 speeds");
+  const std::vector<double> speeds = speed_grid(from, to, step);
   return speeds;
 }
 
@@ -125,7 +120,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       std::cout << io::evaluation_to_json(ev, p, e).dump(2) << "\n";
       if (!ea->traj.path.empty())
         write_text(ea->traj.path, io::trajectory_to_json(sample_trajectory(ev, p, ea->traj.half_steps, ea->traj.dt), robot).dump());
-      return e.defined && io::all_satisfied(ev, e) ? kExitOk : kExitNotFeasible;
+      return ev.feasible(e) ? kExitOk : kExitNotFeasible;
     };
   });
 
@@ -159,7 +154,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       request.coulomb_friction = !oa->no_coulomb;
       request.solver.seed = oa->seed;
       request.solver.multistart = oa->multistart;
-      request.solver.algorithm = oa->algorithm;
+      request.solver.algorithm = io::parse_algorithm(oa->algorithm).value_or(Algorithm::kSlsqp);
       const OptimizeResult r = optimize(request);
       std::cout << summary_line(r, request.speed) << "\n";
       if (!oa->out.empty()) write_text(oa->out, io::result_to_json(request, r).dump(2));
@@ -191,7 +186,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       base.robot = load_robot(sa->robot);
       base.limits = default_limits();
       base.coulomb_friction = !sa->no_coulomb;
-      base.solver.algorithm = sa->algorithm;
+      base.solver.algorithm = io::parse_algorithm(sa->algorithm).value_or(Algorithm::kSlsqp);
       const std::vector<OptimizeResult> results = sweep(base, speeds);
       std::vector<json> docs;
       bool all = true;

@@ -5,18 +5,13 @@
 #include <stdexcept>
 #include <vector>
 
-#include "engine/gait_detail.hpp"
+#include "engine/root_finding.hpp"
+#include "engine/support_phases.hpp"
 
 namespace gaitsynth {
 
 using detail::AD;
 using detail::val;
-
-const std::array<const char*, kParameterCount> kParameterNames = {
-    "T_ds",          "alpha_ids",        "delta1_ids",       "theta_ids",     "alpha_fds",
-    "delta1_fds",    "theta_fds",        "d",                "alpha_dot_iss", "delta1_slope_iss",
-    "delta2_slope_iss", "alpha_dot_fss", "delta1_slope_fss", "delta2_slope_fss", "delta1_int",
-    "theta_int",     "x_p_int",          "y_p_int"};
 
 template <class S>
 struct NodeBuffers {
@@ -53,8 +48,6 @@ constexpr double kAlphaOrderMargin = 0.01;  // rad: each phase sweeps at least t
 constexpr double kFMinFraction = 0.05;      // f ≥ 5 % of M·L² (19)
 constexpr double kMinDsDuration = 1e-3;     // s: a double support, however short, lasts
 
-const char* const kJointNames[4] = {"leg1_knee", "leg1_hip", "leg2_hip", "leg2_knee"};
-const char* const kStopNames[4] = {"delta1", "delta2", "delta2_minus_delta3", "delta4"};
 
 }  // namespace
 
@@ -98,7 +91,7 @@ struct GaitEvaluator::Work {
     const double torque_scale = std::max(lim.max_torque(0.0), 1e-9);
     for (int j = 0; j < 4; ++j) {
       const S abs_rate = val(st.omega[j]) >= 0 ? st.omega[j] : S(-st.omega[j]);
-      const S cap = max_torque(abs_rate);
+      const S cap = template_torque(ev.limits_.torque_template, abs_rate, val(abs_rate));
       const int row = ev.first_row(Group(kTorqueLeg1Knee + j)) + 2 * node;
       put(row, (st.tau_motor[j] - cap) / torque_scale);
       put(row + 1, (-st.tau_motor[j] - cap) / torque_scale);
@@ -127,7 +120,7 @@ struct GaitEvaluator::Work {
   }
 
   // ∫_{-1}^{1} a(x) sign(ω(x)) dx: the Chebyshev interpolant of a integrated piece by piece between
-  // the zero crossings of ω, located by bisection of `rate` (values) between nodes whose signs
+  // the zero crossings of ω, located on `rate` (values, find_root) between nodes whose signs
   // differ. `root(x)` returns the crossing as a function of p (a Newton step of ω = 0 in S), so the
   // gradient includes the crossings' motion.
   template <class Rate, class Root>
@@ -150,12 +143,8 @@ struct GaitEvaluator::Work {
     S start = S(1.0), total = S(0);
     for (int k = k0; k + 1 < n; ++k) {
       if (sign[k + 1] == 0 || (sign[k + 1] > 0) == (s > 0)) continue;
-      double hi = x[k], lo = x[k + 1];  // rate has sign s at hi, −s at lo
-      for (int it = 0; it < 52; ++it) {
-        const double mid = 0.5 * (hi + lo);
-        ((rate(mid) > 0) == (s > 0) ? hi : lo) = mid;
-      }
-      const S crossing = root(0.5 * (hi + lo));
+      const double at = find_root(rate, x[k], rate(x[k]), x[k + 1], rate(x[k + 1]), 1e-15);
+      const S crossing = root(at);
       total += s * (A(start) - A(crossing));
       start = crossing;
       s = -s;
@@ -177,20 +166,6 @@ struct GaitEvaluator::Work {
     }
     if (ds) *ds = -val(d2);
     return -d1;
-  }
-
-  // Γmax(|ω|) of the template polyline, differentiable inside each segment.
-  S max_torque(const S& abs_rate) const {
-    const auto& t = ev.limits_.torque_template;
-    const double w = val(abs_rate);
-    if (w <= t.front()[0]) return S(t.front()[1]);
-    for (size_t i = 1; i < t.size(); ++i) {
-      if (w <= t[i][0]) {
-        const double slope = (t[i][1] - t[i - 1][1]) / (t[i][0] - t[i - 1][0]);
-        return t[i - 1][1] + slope * (abs_rate - t[i - 1][0]);
-      }
-    }
-    return S(t.back()[1]);
   }
 
   void run(const Eigen::Matrix<S, kParameterCount, 1>& p) {
@@ -359,31 +334,12 @@ GaitEvaluator::GaitEvaluator(const Robot& robot, const Limits& limits, const Eva
     throw std::invalid_argument("ss_intervals must be even (the intermediate configuration is a node)");
   if (limits.torque_template.empty()) throw std::invalid_argument("limits.torque_template is empty");
   const int nss = ss_rule_.nodes(), nds = ds_rule_.nodes();
-  auto add = [&](const std::string& name, int level, int rows, ConstraintKind kind = ConstraintKind::kInequality) {
-    const bool required = level <= layout_.max_defining_level && name.rfind("joint_stop.", 0) != 0;
-    layout_.groups.push_back({name, level, required, kind, layout_.rows, rows});
-    layout_.rows += rows;
-  };
-  add("reach.configurations", 0, 3);
-  add("alpha_order", 0, 2);
-  add("double_support_duration", 0, 1);
-  add("reach.double_support", 1, nds);
-  for (const char* s : kStopNames) add(std::string("joint_stop.single_support.") + s, 2, 2 * nss);
-  for (const char* s : kStopNames) add(std::string("joint_stop.double_support.") + s, 2, 2 * nds);
-  add("monotonic.double_support", 3, nds);
-  add("f_positive.single_support", 4, nss);
-  add("monotonic.single_support", 4, nss);
-  for (const char* j : kJointNames) add(std::string("torque_template.") + j, 5, 2 * (nss + nds));
-  for (const char* j : kJointNames) add(std::string("joint_rate.") + j, 5, 2 * (nss + nds));
-  add("normal_force.single_support", 5, nss);
-  add("normal_force.double_support", 5, 2 * nds);
-  add("friction_cone.single_support", 5, 2 * nss);
-  add("friction_cone.double_support", 5, 4 * nds);
-  add("swing_clearance", 5, nss - 2);
-  add("speed", 5, 1, ConstraintKind::kEquality);
-  add("ss_end_velocity", 5, 1, ConstraintKind::kEquality);
-  if (static_cast<int>(layout_.groups.size()) != kGroupCount)
-    throw std::logic_error("constraint layout and Group enum disagree");
+#define GAITSYNTH_GROUP_ROW(id, name, level, required, kind, constant, per_ss, per_ds)               \
+  layout_.groups.push_back({name, level, required, ConstraintKind::kind, layout_.rows,             \
+                            (constant) + (per_ss) * nss + (per_ds) * nds});                        \
+  layout_.rows += layout_.groups.back().rows;
+  GAITSYNTH_CONSTRAINT_GROUPS(GAITSYNTH_GROUP_ROW)
+#undef GAITSYNTH_GROUP_ROW
 }
 
 Evaluation GaitEvaluator::make_evaluation() const {
@@ -425,6 +381,13 @@ void GaitEvaluator::evaluate_with_gradient(const Parameters& p, Evaluation& out)
 double GaitEvaluator::group_value(const ConstraintGroup& group, const Eigen::VectorXd& g) const {
   const auto seg = g.segment(group.first_row, group.rows);
   return group.kind == ConstraintKind::kEquality ? seg.cwiseAbs().maxCoeff() : seg.maxCoeff();
+}
+
+bool GaitEvaluator::feasible(const Evaluation& e) const {
+  if (!e.defined || !std::isfinite(e.criterion)) return false;
+  for (const ConstraintGroup& g : layout_.groups)
+    if (!(group_value(g, e.g) <= kConstraintTolerance)) return false;
+  return true;
 }
 
 }  // namespace gaitsynth

@@ -28,29 +28,11 @@
 
 #include "engine/chebyshev.hpp"
 #include "engine/model.hpp"
+#include "engine/parameters.hpp"
 #include "engine/robot.hpp"
+#include "engine/tolerances.hpp"
 
 namespace gaitsynth {
-
-constexpr int kParameterCount = 18;
-
-// A constraint row counts as satisfied when value ≤ this (|value| for equalities), in the rows'
-// scaled units: 1.4 mN m of torque, 3 mN of force, 10 µrad, 10 µm/m.
-inline constexpr double kConstraintTolerance = 1e-5;
-using Parameters = Eigen::Matrix<double, kParameterCount, 1>;
-
-enum ParameterIndex {
-  kDoubleSupportDuration = 0,  // T_ds, s
-  kAlphaIds, kDelta1Ids, kTorsoIds,  // DS start configuration, rad
-  kAlphaFds, kDelta1Fds, kTorsoFds,  // DS end configuration, rad
-  kStepLength,                       // d, m
-  kAlphaDotIss, kDelta1SlopeIss, kDelta2SlopeIss,  // SS start velocity: rad/s, dδ/dα
-  kAlphaDotFss, kDelta1SlopeFss, kDelta2SlopeFss,  // SS end velocity
-  kDelta1Int, kTorsoInt, kSwingFootXInt, kSwingFootYInt,  // SS intermediate configuration
-};
-
-// Names used in the JSON documents, in the order of §3.3.
-extern const std::array<const char*, kParameterCount> kParameterNames;
 
 struct EvaluationSettings {
   double speed = 0.3;             // v of (22), m/s
@@ -96,6 +78,43 @@ struct Evaluation {
   std::shared_ptr<struct EvaluationScratch> scratch;
 };
 
+// Every constraint group once, in the order of its rows in g: enumerator, document name, level (the
+// importance order of docs/method.md, "Constraint levels"), whether it must hold for the half step to
+// be computable, kind, and its rows = constant + per_ss·(SS nodes) + per_ds·(DS nodes). The Group
+// enum and the layout are both generated from this list, so their orders cannot disagree.
+// Joint stops are level 2 by importance but do not make the step incomputable.
+#define GAITSYNTH_CONSTRAINT_GROUPS(X)                                                         \
+  X(kReachConfigurations, "reach.configurations", 0, true, kInequality, 3, 0, 0)               \
+  X(kAlphaOrder, "alpha_order", 0, true, kInequality, 2, 0, 0)                                 \
+  X(kDsDuration, "double_support_duration", 0, true, kInequality, 1, 0, 0)                     \
+  X(kReachDoubleSupport, "reach.double_support", 1, true, kInequality, 0, 0, 1)                \
+  X(kStopsSsDelta1, "joint_stop.single_support.delta1", 2, false, kInequality, 0, 2, 0)        \
+  X(kStopsSsDelta2, "joint_stop.single_support.delta2", 2, false, kInequality, 0, 2, 0)        \
+  X(kStopsSsSwingHip, "joint_stop.single_support.delta2_minus_delta3", 2, false, kInequality, 0, 2, 0) \
+  X(kStopsSsDelta4, "joint_stop.single_support.delta4", 2, false, kInequality, 0, 2, 0)        \
+  X(kStopsDsDelta1, "joint_stop.double_support.delta1", 2, false, kInequality, 0, 0, 2)        \
+  X(kStopsDsDelta2, "joint_stop.double_support.delta2", 2, false, kInequality, 0, 0, 2)        \
+  X(kStopsDsSwingHip, "joint_stop.double_support.delta2_minus_delta3", 2, false, kInequality, 0, 0, 2) \
+  X(kStopsDsDelta4, "joint_stop.double_support.delta4", 2, false, kInequality, 0, 0, 2)        \
+  X(kMonotonicDs, "monotonic.double_support", 3, true, kInequality, 0, 0, 1)                   \
+  X(kFPositiveSs, "f_positive.single_support", 4, true, kInequality, 0, 1, 0)                  \
+  X(kMonotonicSs, "monotonic.single_support", 4, true, kInequality, 0, 1, 0)                   \
+  X(kTorqueLeg1Knee, "torque_template.leg1_knee", 5, false, kInequality, 0, 2, 2)              \
+  X(kTorqueLeg1Hip, "torque_template.leg1_hip", 5, false, kInequality, 0, 2, 2)                \
+  X(kTorqueLeg2Hip, "torque_template.leg2_hip", 5, false, kInequality, 0, 2, 2)                \
+  X(kTorqueLeg2Knee, "torque_template.leg2_knee", 5, false, kInequality, 0, 2, 2)              \
+  X(kRateLeg1Knee, "joint_rate.leg1_knee", 5, false, kInequality, 0, 2, 2)                     \
+  X(kRateLeg1Hip, "joint_rate.leg1_hip", 5, false, kInequality, 0, 2, 2)                       \
+  X(kRateLeg2Hip, "joint_rate.leg2_hip", 5, false, kInequality, 0, 2, 2)                       \
+  X(kRateLeg2Knee, "joint_rate.leg2_knee", 5, false, kInequality, 0, 2, 2)                     \
+  X(kNormalForceSs, "normal_force.single_support", 5, false, kInequality, 0, 1, 0)             \
+  X(kNormalForceDs, "normal_force.double_support", 5, false, kInequality, 0, 0, 2)             \
+  X(kFrictionConeSs, "friction_cone.single_support", 5, false, kInequality, 0, 2, 0)           \
+  X(kFrictionConeDs, "friction_cone.double_support", 5, false, kInequality, 0, 0, 4)           \
+  X(kSwingClearance, "swing_clearance", 5, false, kInequality, -2, 1, 0)                       \
+  X(kSpeed, "speed", 5, false, kEquality, 1, 0, 0)                                             \
+  X(kSsEndVelocity, "ss_end_velocity", 5, false, kEquality, 1, 0, 0)
+
 class GaitEvaluator {
  public:
   GaitEvaluator(const Robot& robot, const Limits& limits, const EvaluationSettings& settings);
@@ -114,20 +133,19 @@ class GaitEvaluator {
 
   // Largest row of each group (the paper's "max over the interval"), for reports.
   double group_value(const ConstraintGroup& group, const Eigen::VectorXd& g) const;
+  // The feasibility rule: the half step is computable, its criterion finite and every group within
+  // kConstraintTolerance.
+  bool feasible(const Evaluation& e) const;
 
   const ChebyshevRule& ss_rule() const { return ss_rule_; }
   const ChebyshevRule& ds_rule() const { return ds_rule_; }
 
-  // Row indices of the groups, in layout order (see gait.cpp for the list).
+  // The constraint groups, in layout order: one enumerator per row of GAITSYNTH_CONSTRAINT_GROUPS.
   enum Group {
-    kReachConfigurations, kAlphaOrder, kDsDuration, kReachDoubleSupport,
-    kStopsSsDelta1, kStopsSsDelta2, kStopsSsSwingHip, kStopsSsDelta4,
-    kStopsDsDelta1, kStopsDsDelta2, kStopsDsSwingHip, kStopsDsDelta4,
-    kMonotonicDs, kFPositiveSs, kMonotonicSs,
-    kTorqueLeg1Knee, kTorqueLeg1Hip, kTorqueLeg2Hip, kTorqueLeg2Knee,
-    kRateLeg1Knee, kRateLeg1Hip, kRateLeg2Hip, kRateLeg2Knee,
-    kNormalForceSs, kNormalForceDs, kFrictionConeSs, kFrictionConeDs, kSwingClearance,
-    kSpeed, kSsEndVelocity, kGroupCount
+#define GAITSYNTH_GROUP_ENUM(id, ...) id,
+    GAITSYNTH_CONSTRAINT_GROUPS(GAITSYNTH_GROUP_ENUM)
+#undef GAITSYNTH_GROUP_ENUM
+    kGroupCount
   };
   int first_row(Group g) const { return layout_.groups[g].first_row; }
 

@@ -3,7 +3,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "engine/gait_detail.hpp"
+#include "engine/root_finding.hpp"
+#include "engine/support_phases.hpp"
 
 namespace gaitsynth {
 
@@ -73,29 +74,12 @@ bool make_consistent(const GaitEvaluator& ev, Parameters& p, bool fix_speed) {
     return e.g[row_speed];
   };
   if (fix_speed) {
-    // Faster starts (more negative α̇_iss) shorten T_ss: bracket the root, then bisect with
-    // the Illinois variant of regula falsi.
+    // Faster starts (more negative α̇_iss) shorten T_ss: bracket the root, then find it.
     double fast = std::min(p[kAlphaDotIss], -1e-3), r_fast = residual(fast);
     for (int i = 0; i < 40 && r_fast < 0; ++i) r_fast = residual(fast *= 1.3);
     double slow = fast, r_slow = r_fast;
     for (int i = 0; i < 60 && r_slow > 0; ++i) r_slow = residual(slow *= 0.85);
-    if (r_fast > 0 && r_slow < 0) {
-      int side = 0;
-      for (int it = 0; it < 80; ++it) {
-        const double x = (fast * r_slow - slow * r_fast) / (r_slow - r_fast);
-        const double r = residual(x);
-        if (std::abs(r) < 1e-12 || std::abs(fast - slow) < 1e-14) break;
-        if (r > 0) {
-          fast = x, r_fast = r;
-          if (side == 1) r_slow *= 0.5;
-          side = 1;
-        } else {
-          slow = x, r_slow = r;
-          if (side == -1) r_fast *= 0.5;
-          side = -1;
-        }
-      }
-    }
+    if (r_fast > 0 && r_slow < 0) p[kAlphaDotIss] = find_root(residual, fast, r_fast, slow, r_slow, 1e-14, 1e-12, 80);
   }
   ev.evaluate(p, e);
   if (!e.defined) return false;  // the integrated end velocity means nothing then
@@ -106,9 +90,7 @@ bool make_consistent(const GaitEvaluator& ev, Parameters& p, bool fix_speed) {
 
 Parameters perturbed_guess(const GaitEvaluator& ev, const Parameters& p, double size, std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
-  // typical scales of each parameter (s, rad, m, rad/s, slope)
-  static const double scale[kParameterCount] = {0.03, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.3,
-                                                0.5,  0.5, 0.3, 0.5, 0.5, 0.1, 0.1, 0.1, 0.05};
+  const Parameters scale = parameter_scales();
   // A random start is only useful where the half step can be computed: draw again (a bounded
   // number of times, then smaller) until it is.
   Parameters q = p;

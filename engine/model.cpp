@@ -49,19 +49,6 @@ Eigen::Matrix<double, 5, 1> chain_from_paper(const ModelConstants& m, const Eige
   return m.T * q + m.offset;
 }
 
-Eigen::Matrix<double, 5, 1> paper_from_chain(const ModelConstants& m, const Eigen::Matrix<double, 5, 1>& th) {
-  // Through the wrapped joint angles, so that δ lands in the window of the joint-stop table.
-  const double pi = std::numbers::pi;
-  const Vec4<double> j = joint_angles<double>(th);
-  Eigen::Matrix<double, 5, 1> q;
-  q[0] = wrap_angle(th[0]);
-  q[1] = -j[kStanceKnee] - pi;
-  q[2] = -j[kStanceHip] - pi;
-  q[3] = q[2] - (-j[kSwingHip] - pi);
-  q[4] = -j[kSwingKnee] - pi;
-  return q;
-}
-
 ReducedModel reduced_model(const ModelConstants& m, const Eigen::Matrix<double, 5, 1>& q,
                            const Eigen::Matrix<double, 5, 1>& q_dot) {
   const Vec5<double> th = chain_from_paper(m, q);

@@ -22,6 +22,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <type_traits>
+
 #include <Eigen/Dense>
 
 #include "engine/robot.hpp"
@@ -142,7 +144,6 @@ Vec4<S> joint_angles(const Vec5<S>& th);
 
 // Paper coordinates ---------------------------------------------------------------------------
 Eigen::Matrix<double, 5, 1> chain_from_paper(const ModelConstants& m, const Eigen::Matrix<double, 5, 1>& q);
-Eigen::Matrix<double, 5, 1> paper_from_chain(const ModelConstants& m, const Eigen::Matrix<double, 5, 1>& th);
 
 // The reduced model (1) in paper coordinates: A(δ) q̈ + H(q, q̇) + Q(q) = D_Γ Γ + D2(q) R2.
 struct ReducedModel {
@@ -170,11 +171,18 @@ Vec5<S> relabel_rates(const Vec5<S>& thd) {
   return o;
 }
 
+// The value of a double or of an AutoDiff scalar.
 template <class S>
-inline S wrap_angle(const S& a) {  // to (−π, π]
-  using std::floor;
+double value_of(const S& x) {
+  if constexpr (std::is_arithmetic_v<S>) return x;
+  else return x.value();
+}
+
+// To (−π, π], the shift decided on the value alone (a 2π shift has no derivative).
+template <class S>
+inline S wrap_angle(const S& a) {
   const double two_pi = 2 * std::numbers::pi;
-  return a - two_pi * floor((a + std::numbers::pi) / two_pi);
+  return a - two_pi * std::floor((value_of(a) + std::numbers::pi) / two_pi);
 }
 
 template <class S>
@@ -186,6 +194,24 @@ Vec4<S> joint_angles(const Vec5<S>& th) {
   j[kSwingHip] = wrap_angle(S(th[3] - th[2] + pi));    // θ4 − θ3 + π
   j[kSwingKnee] = wrap_angle(S(th[4] - th[3]));        // θ5 − θ4
   return j;
+}
+
+// Paper coordinates q = [α, δ1, δ2, δ3, δ4] from chain angles; the inverse of chain_from_paper.
+// α is the chain's first angle as it is, not wrapped: the half step interpolates α between the
+// ends of each phase, where a 2π jump would swing the stance leg a full turn, and the round trip
+// chain → paper → chain must give the same angles, not the same angles modulo 2π. The δ go through
+// the wrapped joint angles, so that they land in the window of the joint-stop table.
+template <class S>
+Vec5<S> paper_from_chain(const Vec5<S>& th) {
+  const double pi = std::numbers::pi;
+  const Vec4<S> j = joint_angles<S>(th);
+  Vec5<S> q;
+  q[0] = th[0];
+  q[1] = -j[kStanceKnee] - pi;
+  q[2] = -j[kStanceHip] - pi;
+  q[3] = q[2] - (-j[kSwingHip] - pi);
+  q[4] = -j[kSwingKnee] - pi;
+  return q;
 }
 
 }  // namespace gaitsynth

@@ -15,9 +15,21 @@
 
 namespace gaitsynth {
 
+// NLopt's SLSQP on the whole problem, or NLopt's AUGLAG around SLSQP. Named in documents by io.
+enum class Algorithm { kSlsqp, kAuglag };
+
+// How an optimization ended (how a solve ended is not an error). Named in documents by io.
+enum class OptimizeStatus {
+  kOptimal,               // feasible, and the solver's convergence test fired
+  kFeasibleNotConverged,  // feasible, the evaluation budget ran out first
+  kInfeasible,            // the half step exists, some limit does not hold
+  kUndefined,             // the half step could not be made computable
+  kCancelled,
+  kTimeLimit,
+};
+
 struct SolverOptions {
-  // "slsqp" (NLopt's SLSQP on the whole problem) or "auglag" (NLopt's AUGLAG around SLSQP).
-  std::string algorithm = "slsqp";
+  Algorithm algorithm = Algorithm::kSlsqp;
   int max_iterations = 400;      // per stage
   double time_limit_s = 60;      // whole job, wall clock
   int multistart = 0;            // extra random starting points besides the default guess
@@ -77,9 +89,8 @@ struct OptimizeResult {
   bool defined = false;       // levels 0–4 hold
   double criterion = 0;       // exact friction, dense grid
   double ss_duration = 0, ds_duration = 0;
-  // "optimal", "feasible_not_converged", "infeasible", "undefined", "cancelled", "time_limit"
-  std::string status;
-  std::string algorithm;
+  OptimizeStatus status = OptimizeStatus::kUndefined;
+  Algorithm algorithm = Algorithm::kSlsqp;
   int iterations = 0;
   long evaluations = 0;
   double elapsed_s = 0;
@@ -93,9 +104,19 @@ OptimizeResult optimize(const OptimizeRequest& request, const ProgressCallback& 
 // Settings of the exact-friction verification evaluator that reports a result.
 EvaluationSettings verification_settings(const OptimizeRequest& request);
 
-// One optimization per speed, in increasing order, each warm-started from its neighbour's optimum.
+// One optimization per speed (engine/sweep.cpp), results in increasing speed order, each
+// warm-started from its neighbour's optimum. `threads` > 1 splits the speeds into chains that run
+// at once, each warm-starting outward from its own first speed; the points are the same.
 std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector<double>& speeds,
-                                  const ProgressCallback& progress = {}, const CancelToken* cancel = nullptr);
+                                  const ProgressCallback& progress = {}, const CancelToken* cancel = nullptr,
+                                  int threads = 1);
+
+// The speeds FROM, FROM + STEP, … ≤ TO, made by index (not by accumulation) and rounded to 12
+// significant digits, so that 0.1:0.8:0.05 gives 0.15, not 0.15000000000000002.
+std::vector<double> speed_grid(double from, double to, double step);
+
+// The better of two results: feasible first, then defined, then the lower criterion.
+bool better(const OptimizeResult& a, const OptimizeResult& b);
 
 // Request validation alone (what `optimize` throws): speed range, robot able to reach the ground…
 void validate_request(const OptimizeRequest& request);

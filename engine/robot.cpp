@@ -34,17 +34,6 @@ Limits default_limits() {
   return l;
 }
 
-double Limits::max_torque(double abs_rate) const {
-  const auto& t = torque_template;
-  if (t.empty()) return 0.0;
-  if (abs_rate <= t.front()[0]) return t.front()[1];
-  for (size_t i = 1; i < t.size(); ++i) {
-    if (abs_rate <= t[i][0]) {
-      const double s = (abs_rate - t[i - 1][0]) / (t[i][0] - t[i - 1][0]);
-      return t[i - 1][1] + s * (t[i][1] - t[i - 1][1]);
-    }
-  }
-  return t.back()[1];
-}
+double Limits::max_torque(double abs_rate) const { return template_torque(torque_template, abs_rate, abs_rate); }
 
 }  // namespace gaitsynth

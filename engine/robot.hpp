@@ -65,4 +65,20 @@ struct Limits {
 
 Limits default_limits();
 
+// Γmax of a template polyline [[ω, Γmax], ...] at joint rate |ω| = abs_rate (whose value is
+// rate_value): linear inside each segment, the end values outside. Templated on the scalar so that
+// the AutoDiff evaluation differentiates it inside a segment.
+template <class S>
+S template_torque(const std::vector<std::array<double, 2>>& t, const S& abs_rate, double rate_value) {
+  if (t.empty()) return S(0.0);
+  if (rate_value <= t.front()[0]) return S(t.front()[1]);
+  for (size_t i = 1; i < t.size(); ++i) {
+    if (rate_value <= t[i][0]) {
+      const double slope = (t[i][1] - t[i - 1][1]) / (t[i][0] - t[i - 1][0]);
+      return S(t[i - 1][1] + slope * (abs_rate - t[i - 1][0]));
+    }
+  }
+  return S(t.back()[1]);
+}
+
 }  // namespace gaitsynth

@@ -4,7 +4,7 @@
 #include <stdexcept>
 
 #include "engine/chebyshev.hpp"
-#include "engine/gait_detail.hpp"
+#include "engine/support_phases.hpp"
 
 namespace gaitsynth {
 

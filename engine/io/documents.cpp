@@ -253,12 +253,6 @@ json constraints_to_json(const GaitEvaluator& ev, const Evaluation& e) {
   return out;
 }
 
-bool all_satisfied(const GaitEvaluator& ev, const Evaluation& e) {
-  for (const ConstraintGroup& g : ev.layout().groups)
-    if (!(ev.group_value(g, e.g) <= kConstraintTolerance)) return false;
-  return std::isfinite(e.criterion);
-}
-
 json evaluation_to_json(const GaitEvaluator& ev, const Parameters& p, const Evaluation& e) {
   json doc;
   doc["schema"] = kEvaluationSchema;
@@ -268,7 +262,7 @@ json evaluation_to_json(const GaitEvaluator& ev, const Parameters& p, const Eval
   doc["double_support_duration"] = e.ds_duration;
   doc["criterion"] = e.criterion;
   doc["defined"] = e.defined;
-  doc["feasible"] = e.defined && all_satisfied(ev, e);
+  doc["feasible"] = ev.feasible(e);
   doc["parameters"] = parameters_to_json(p);
   doc["constraints"] = constraints_to_json(ev, e);
   return doc;
@@ -360,8 +354,41 @@ std::string trajectory_to_csv(const Trajectory& traj) {
   return out.str();
 }
 
+namespace {
+constexpr std::pair<OptimizeStatus, const char*> kStatusNames[] = {
+    {OptimizeStatus::kOptimal, "optimal"},         {OptimizeStatus::kFeasibleNotConverged, "feasible_not_converged"},
+    {OptimizeStatus::kInfeasible, "infeasible"},   {OptimizeStatus::kUndefined, "undefined"},
+    {OptimizeStatus::kCancelled, "cancelled"},     {OptimizeStatus::kTimeLimit, "time_limit"}};
+constexpr std::pair<Algorithm, const char*> kAlgorithmNames[] = {{Algorithm::kSlsqp, "slsqp"},
+                                                                 {Algorithm::kAuglag, "auglag"}};
+}  // namespace
+
+const char* status_name(OptimizeStatus status) {
+  for (const auto& [s, name] : kStatusNames)
+    if (s == status) return name;
+  return "undefined";
+}
+
+std::optional<OptimizeStatus> parse_status(const std::string& name) {
+  for (const auto& [s, n] : kStatusNames)
+    if (name == n) return s;
+  return std::nullopt;
+}
+
+const char* algorithm_name(Algorithm algorithm) {
+  for (const auto& [a, name] : kAlgorithmNames)
+    if (a == algorithm) return name;
+  return "slsqp";
+}
+
+std::optional<Algorithm> parse_algorithm(const std::string& name) {
+  for (const auto& [a, n] : kAlgorithmNames)
+    if (name == n) return a;
+  return std::nullopt;
+}
+
 json solver_to_json(const SolverOptions& s) {
-  return {{"algorithm", s.algorithm},
+  return {{"algorithm", algorithm_name(s.algorithm)},
           {"max_iterations", s.max_iterations},
           {"time_limit_s", s.time_limit_s},
           {"multistart", s.multistart},
@@ -381,9 +408,9 @@ SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const
   SolverOptions s = base;
   if (doc.contains("algorithm")) {
     const json& a = doc["algorithm"];
-    if (!a.is_string() || (a != "slsqp" && a != "auglag"))
-      throw DocumentError(join(where, "algorithm"), "must be \"slsqp\" or \"auglag\"");
-    s.algorithm = a.get<std::string>();
+    const std::optional<Algorithm> algorithm = a.is_string() ? parse_algorithm(a.get<std::string>()) : std::nullopt;
+    if (!algorithm) throw DocumentError(join(where, "algorithm"), "must be \"slsqp\" or \"auglag\"");
+    s.algorithm = *algorithm;
   }
   auto integer = [&](const char* key, double lo, double hi) {
     const double v = require_number(doc[key], join(where, key), lo, hi);
@@ -433,11 +460,11 @@ json result_to_json(const OptimizeRequest& request, const OptimizeResult& result
   for (int i = 0; i < kParameterCount; ++i) doc["parameters"][kParameterNames[i]] = result.parameters[i];
   doc["constraints"] = constraints_to_json(ev, e);
   if (!result.limiting_constraint.empty()) doc["limiting_constraint"] = result.limiting_constraint;
-  doc["solver"] = {{"algorithm", result.algorithm},
+  doc["solver"] = {{"algorithm", algorithm_name(result.algorithm)},
                    {"iterations", result.iterations},
                    {"evaluations", result.evaluations},
                    {"elapsed_s", result.elapsed_s},
-                   {"status", result.status},
+                   {"status", status_name(result.status)},
                    {"options", solver_to_json(request.solver)}};
   doc["robot"] = robot_to_json(request.robot);
   doc["limits"] = limits_to_json(request.limits);
@@ -462,8 +489,8 @@ StoredGait result_from_json(const json& doc) {
   g.result.ss_duration = doc.value("single_support_duration", 0.0);
   g.result.ds_duration = doc.value("double_support_duration", 0.0);
   if (doc.contains("solver")) {
-    g.result.status = doc["solver"].value("status", "");
-    g.result.algorithm = doc["solver"].value("algorithm", "");
+    g.result.status = parse_status(doc["solver"].value("status", "")).value_or(OptimizeStatus::kUndefined);
+    g.result.algorithm = parse_algorithm(doc["solver"].value("algorithm", "")).value_or(Algorithm::kSlsqp);
   }
   return g;
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <stdexcept>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -46,6 +47,13 @@ Robot robot_from_json(const json& doc, const Robot& base, const std::string& whe
 json limits_to_json(const Limits& limits);
 Limits limits_from_json(const json& doc, const Limits& base, const std::string& where = "limits");
 
+// The names of the solver's enums in documents ("optimal", "slsqp", …); parse_* return nullopt for
+// an unknown name.
+const char* status_name(OptimizeStatus status);
+std::optional<OptimizeStatus> parse_status(const std::string& name);
+const char* algorithm_name(Algorithm algorithm);
+std::optional<Algorithm> parse_algorithm(const std::string& name);
+
 json parameters_to_json(const Parameters& p);
 Parameters parameters_from_json(const json& doc, const std::string& where = "parameters");
 
@@ -53,7 +61,6 @@ using gaitsynth::kConstraintTolerance;
 
 // [{"name", "level", "value", "satisfied"}...] per constraint group (value = max over its rows).
 json constraints_to_json(const GaitEvaluator& evaluator, const Evaluation& evaluation);
-bool all_satisfied(const GaitEvaluator& evaluator, const Evaluation& evaluation);
 
 // `gaitsynth evaluate` output: criterion, durations, defined, feasible, constraints.
 json evaluation_to_json(const GaitEvaluator& evaluator, const Parameters& p, const Evaluation& evaluation);

@@ -66,13 +66,10 @@ TEST_F(Convergence, SingleSupportDurationIsSpectral) {
   const double reference = evaluate_at(p(), 256, 32, 0.0, true).ss_duration;
   const int n[] = {8, 16, 24, 32, 48};
   const double bound[] = {1e-2, 1e-6, 1e-8, 1e-10, 1e-13};  // measured 2.7e-4, 6.3e-8, 9.7e-10, 4.2e-12, 2.6e-15 s
-  std::printf("T_ss convergence (reference %.15f s):", reference);
   for (int k = 0; k < 5; ++k) {
     const double err = std::abs(evaluate_at(p(), n[k], 12, 0.0, true).ss_duration - reference);
-    std::printf("  %d: %.1e", n[k], err);
     EXPECT_LT(err, bound[k]) << n[k] << " intervals";
   }
-  std::printf("\n");
   // the trajectory's own clock (a finer Chebyshev series) agrees, and so does the speed equality
   const GaitEvaluator ev(rabbit(), default_limits(), settings_with(96, 32, 0.0));
   const Trajectory t = sample_trajectory(ev, p(), 1, 0.01);
@@ -84,16 +81,12 @@ TEST_F(Convergence, CriterionWithoutCoulombFrictionIsSpectralInBothPhases) {
   const double reference = evaluate_at(p(), 256, 128, 0.0, false).criterion;
   const int n[] = {8, 16, 24, 32, 48};
   const double ss_bound[] = {1e-2, 3e-5, 1e-7, 1e-9, 1e-13};  // measured 2.6e-3, 2.8e-6, 6.7e-9, 5.7e-11, 4.6e-15
-  std::printf("criterion without Coulomb, relative error vs SS intervals:");
   for (int k = 0; k < 5; ++k) {
     const double err = std::abs(evaluate_at(p(), n[k], 128, 0.0, false).criterion / reference - 1);
-    std::printf("  %d: %.1e", n[k], err);
     EXPECT_LT(err, ss_bound[k]) << n[k] << " SS intervals";
   }
-  std::printf("\n");
   const double ds_err8 = std::abs(evaluate_at(p(), 256, 8, 0.0, false).criterion / reference - 1);
   const double ds_err16 = std::abs(evaluate_at(p(), 256, 16, 0.0, false).criterion / reference - 1);
-  std::printf("  vs DS intervals: 8: %.1e  16: %.1e\n", ds_err8, ds_err16);
   EXPECT_LT(ds_err8, 1e-5);   // measured 6.2e-7
   EXPECT_LT(ds_err16, 1e-12);  // measured 2.5e-14
 }
@@ -101,10 +94,8 @@ TEST_F(Convergence, CriterionWithoutCoulombFrictionIsSpectralInBothPhases) {
 TEST_F(Convergence, SampledCriterionConvergesAsDtSquaredWithoutCoulombFriction) {
   const double quadrature = evaluate_at(p(), 96, 32, 0.0, false).criterion;
   double previous = 0;
-  std::printf("trapezoid over samples without Coulomb, relative error:");
   for (double dt : {8e-4, 4e-4, 2e-4}) {
     const double err = std::abs(trapezoid_criterion(p(), dt, 0.0, false) / quadrature - 1);
-    std::printf("  dt %.0e: %.2e", dt, err);
     EXPECT_LT(err, 2e-5 * (dt / 8e-4) * (dt / 8e-4));  // measured 1.0e-5 at 8e-4 (extrapolated from 4e-4)
     if (previous > 0) {
       EXPECT_GT(previous / err, 3.5);
@@ -112,7 +103,6 @@ TEST_F(Convergence, SampledCriterionConvergesAsDtSquaredWithoutCoulombFriction) 
     }
     previous = err;
   }
-  std::printf("\n");
 }
 
 TEST_F(Convergence, CriterionWithSmoothedFrictionConvergesOnceTheSmoothingIsResolved) {
@@ -121,7 +111,6 @@ TEST_F(Convergence, CriterionWithSmoothedFrictionConvergesOnceTheSmoothingIsReso
   const double e64 = std::abs(evaluate_at(p(), 64, 64, eps, true).criterion / reference - 1);
   const double e128 = std::abs(evaluate_at(p(), 128, 64, eps, true).criterion / reference - 1);
   const double e192 = std::abs(evaluate_at(p(), 192, 64, eps, true).criterion / reference - 1);
-  std::printf("criterion with ε = %.2f, relative error: 64: %.1e  128: %.1e  192: %.1e\n", eps, e64, e128, e192);
   EXPECT_LT(e64, 1e-3);
   EXPECT_LT(e128, 1e-6);
   EXPECT_LT(e192, 1e-8);
@@ -131,27 +120,22 @@ TEST_F(Convergence, CriterionWithSmoothedFrictionConvergesOnceTheSmoothingIsReso
 TEST_F(Convergence, CriterionWithExactFrictionConvergesAndAgreesWithTheSampledIntegral) {
   // SS, with the DS grid fixed: spectral thanks to the split at the sign changes
   const double ss_reference = evaluate_at(p(), 384, 64, 0.0, true).criterion;
-  std::printf("criterion with the exact law, relative error vs SS intervals (DS 64):");
   for (int n : {48, 96}) {
     const double err = std::abs(evaluate_at(p(), n, 64, 0.0, true).criterion / ss_reference - 1);
-    std::printf("  %d: %.1e", n, err);
     EXPECT_LT(err, 1e-10) << n << " SS intervals";  // measured 3.6e-13 at 48
   }
   // DS, with the SS grid fixed: algebraic
   const double reference = evaluate_at(p(), 96, 256, 0.0, true).criterion;
-  std::printf("\n  vs DS intervals (SS 96):");
   const int n[] = {32, 64, 128};
   const double bound[] = {3e-5, 1e-5, 1e-6};  // measured 6.5e-6, 2.0e-6, 6e-8
   double previous = 1;
   for (int k = 0; k < 3; ++k) {
     const double err = std::abs(evaluate_at(p(), 96, n[k], 0.0, true).criterion / reference - 1);
-    std::printf("  %d: %.1e", n[k], err);
     EXPECT_LT(err, bound[k]) << n[k] << " DS intervals";
     EXPECT_LT(err, previous);
     previous = err;
   }
   const double sampled = trapezoid_criterion(p(), 1e-4, 0.0, true);
-  std::printf("\n  trapezoid over samples at dt = 1e-4 s: %.1e\n", std::abs(sampled / reference - 1));
   EXPECT_LT(std::abs(sampled / reference - 1), 2e-4);  // O(dt) across the jumps: ~3e-5 measured
   // and the optimizer's reported criterion and durations are those of its verification evaluator
   const OptimizeRequest req = default_request(0.3);

@@ -40,7 +40,7 @@ const Sampled& sampled_optimum() {
 class OptimumTrajectory : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(feasible_optimum().feasible) << feasible_optimum().status << " " << feasible_optimum().limiting_constraint;
+    ASSERT_TRUE(feasible_optimum().feasible) << feasible_optimum().limiting_constraint;
   }
   const Robot& robot() const { return sampled_optimum().request.robot; }
   const std::vector<TrajectorySample>& samples() const { return sampled_optimum().trajectory.samples; }
@@ -128,8 +128,6 @@ TEST_F(OptimumTrajectory, PowerBalanceHolds) {
            c[i].t > c[i - 1].t && c[i + 1].t > c[i].t;
   };
   const PowerBalance pb2 = power_balance(robot(), coarse.samples, coarse_interior, 1.0);
-  std::printf("power balance: max |dE/dt − Σ τ·ω| = %.3e W at dt %.1e s, %.3e W at dt %.1e s; max |Σ τ·ω| = %.3f W\n",
-              pb.max_residual, kDt, pb2.max_residual, 2 * kDt, pb.typical_power);
   EXPECT_GT(pb.typical_power, 10.0);  // a real power flow, about a hundred watts
   EXPECT_LT(pb.max_residual, 3e-4 * pb.typical_power);
   EXPECT_GT(pb2.max_residual / pb.max_residual, 3.0);
@@ -182,8 +180,6 @@ TEST_F(OptimumTrajectory, SamplesAreKinematicallyConsistent) {
                                            s[i].angular_velocities[k]));
     }
   }
-  std::printf("kinematic consistency: hip velocity %.2e m/s, angular rates/accelerations %.2e (central differences)\n",
-              worst_v, worst_w);
   EXPECT_LT(worst_com, 1e-12);
   EXPECT_LT(worst_q, 1e-12);
   // central differences, O(dt²): 1.2e-5 m/s and 5e-3 rad/s(²) measured at dt = 5e-4 s, mostly in DS
@@ -222,8 +218,6 @@ TEST_F(OptimumTrajectory, SingleSupportSatisfiesEquationOne) {
     if (std::abs(alpha_ddot) > 0.1)
       perturbed_first_row = std::min(perturbed_first_row, std::abs(equation_one_residual(m, s, 0.01 * alpha_ddot)[0]));
   }
-  std::printf("SS equation (1): %d samples, first row %.2e, all rows %.2e N m (scale M g L = %.0f)\n", n, first_row,
-              all_rows, scale);
   EXPECT_GT(n, 1000);
   EXPECT_LT(first_row, 1e-9 * scale);
   EXPECT_LT(all_rows, 1e-9 * scale);
@@ -240,7 +234,6 @@ TEST_F(OptimumTrajectory, DoubleSupportSatisfiesEquationOneWithBothReactions) {
     ++n;
     worst = std::max(worst, equation_one_residual(m, s).cwiseAbs().maxCoeff());
   }
-  std::printf("DS equation (1): %d samples, residual %.2e N m\n", n, worst);
   EXPECT_GT(n, 100);
   EXPECT_LT(worst, 1e-9 * scale);
 }
@@ -265,7 +258,6 @@ TEST_F(OptimumTrajectory, SwingFootIsAtRestAtTakeOffAndTouchDown) {
       mid_speed = std::max(mid_speed, m.foot_velocity[swing].norm());
     }
   }
-  std::printf("swing foot speed: %.2e m/s at take-off/touch-down, up to %.3f m/s in the air\n", at_ends, mid_speed);
   EXPECT_EQ(ends, 2 * kHalfSteps);
   EXPECT_LT(at_ends, 1e-7 * typical_hip_speed);  // the SS end velocity equality holds to ~1e-9
   EXPECT_LT(stance, 1e-12);
@@ -288,7 +280,6 @@ TEST_F(OptimumTrajectory, DoubleSupportKeepsBothFeetOnTheGround) {
     velocity = std::max({velocity, m.foot_velocity[0].norm(), m.foot_velocity[1].norm()});
     acceleration = std::max({acceleration, m.foot_acceleration[0].norm(), m.foot_acceleration[1].norm()});
   }
-  std::printf("DS feet: position %.2e m, velocity %.2e m/s, acceleration %.2e m/s^2\n", position, velocity, acceleration);
   EXPECT_LT(position, 1e-12);
   EXPECT_LT(velocity, 1e-11);
   EXPECT_LT(acceleration, 1e-9);
@@ -314,8 +305,6 @@ TEST_F(OptimumTrajectory, ReactionsSatisfyNewtonsLaw) {
     worst = std::max(worst, (M * a_G - net).norm());
     typical = std::max(typical, (M * a_G).norm());
   }
-  std::printf("Newton (6): max |M a_G − ΣR − M g| = %.2e N (max |M a_G| %.1f N, weight %.0f N)\n", worst, typical,
-              weight());
   EXPECT_LT(worst, 1e-3 * weight());
   EXPECT_GT(typical, 1.0);
 }
@@ -334,7 +323,6 @@ TEST_F(OptimumTrajectory, ReactionsRespectTheGroundOnTheDenseGrid) {
       cone = std::max(cone, std::abs(R.x()) - limits.friction_coefficient * R.y());
     }
   }
-  std::printf("ground: worst normal-force margin %.3e N, worst cone margin %.3e N\n", normal, cone);
   EXPECT_LT(normal, 1e-3 * weight());
   EXPECT_LT(cone, 1e-3 * weight());
 }
@@ -392,7 +380,7 @@ Boundaries boundaries(const ModelConstants& m, const std::vector<TrajectorySampl
     into.velocity = std::max(into.velocity, d.velocity);
     if (s[i + 1].support == Support::kDouble) {
       // the paper's q jumps: the front leg becomes leg 1
-      const Vec5d q = paper_from_chain(m, relabel_angles<double>(chain_from_paper(m, s[i].q)));
+      const Vec5d q = paper_from_chain<double>(relabel_angles<double>(chain_from_paper(m, s[i].q)));
       for (int k = 0; k < 5; ++k) b.relabelled_q = std::max(b.relabelled_q, std::abs(angle_difference(q[k], s[i + 1].q[k])));
     }
   }
@@ -402,8 +390,6 @@ Boundaries boundaries(const ModelConstants& m, const std::vector<TrajectorySampl
 TEST_F(OptimumTrajectory, StateIsContinuousAcrossPhaseBoundaries) {
   const ModelConstants m(robot());
   const Boundaries b = boundaries(m, samples());
-  std::printf("SS->DS jump: configuration %.2e, velocity %.2e; DS->SS: %.2e, %.2e\n", b.ss_to_ds.position,
-              b.ss_to_ds.velocity, b.ds_to_ss.position, b.ds_to_ss.velocity);
   EXPECT_EQ(b.n_ss_to_ds, kHalfSteps);
   EXPECT_EQ(b.n_ds_to_ss, kHalfSteps - 1);
   EXPECT_LT(b.ss_to_ds.position, 1e-10);
@@ -459,8 +445,6 @@ TEST_F(OptimumTrajectory, HalfStepIsCyclicWithLegsSwappedAndShifted) {
       EXPECT_LT((a.q - b.q).cwiseAbs().maxCoeff(), 1e-12);  // leg 1 convention: identical
     }
   }
-  std::printf("cyclicity: end of half step vs start mirrored: %.2e (config), %.2e (velocity)\n", end.position,
-              end.velocity);
   EXPECT_LT(end.position, 1e-10);
   EXPECT_LT(end.velocity, 1e-10);
   EXPECT_LT(start.position, 1e-10);

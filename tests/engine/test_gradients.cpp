@@ -119,9 +119,6 @@ TEST_P(Gradients, MatchCentralFiniteDifferencesForEveryRow) {
     // the two code paths agree on the values
     EXPECT_LT((a.values - n.values).cwiseAbs().maxCoeff(), 1e-12 * (1 + a.values.cwiseAbs().maxCoeff()));
     const Report r = compare(a.rows, n.rows, 1e-6);
-    std::printf("gradients ε=%.2f at %-22s: %d rows, max relative error %.1e (%s, parameter %s)\n", GetParam(),
-                pt.name.c_str(), r.rows, r.max_error, row_name(ev, r.worst_row).c_str(),
-                r.worst_column >= 0 ? kParameterNames[r.worst_column] : "-");
     EXPECT_LT(r.max_error, kTolerance) << row_name(ev, r.worst_row) << " d/d " << kParameterNames[r.worst_column];
 
     // not vacuous: the criterion and every group depend on p

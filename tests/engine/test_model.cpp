@@ -253,8 +253,6 @@ TEST(ReducedModel, MatchesAnIndependentLagrangianDerivation) {
   EXPECT_LT(e.foot_velocity, 1e-9);
   EXPECT_LT(e.foot_acceleration, 1e-6);
   EXPECT_LT(e.torque_map, 1e-13);
-  std::printf("reduced model vs oracle (relative): A %.1e, Lagrange %.1e, foot-2 velocity %.1e, acceleration %.1e, D_gamma %.1e\n",
-              e.mass_matrix, e.lagrange, e.foot_velocity, e.foot_acceleration, e.torque_map);
 }
 
 TEST(ReducedModel, OracleComparisonDetectsAWrongModel) {
@@ -359,7 +357,7 @@ TEST(CoordinateMaps, RoundTripAndAgreeWithTheSpecJointAngles) {
   for (int trial = 0; trial < 200; ++trial) {
     const Vec5d q = random_q(rng);
     const Vec5d th = chain_from_paper(m, q);
-    const Vec5d back = paper_from_chain(m, th);
+    const Vec5d back = paper_from_chain<double>(th);
     EXPECT_LT((back - q).cwiseAbs().maxCoeff(), 1e-12) << q.transpose();
     const Vec5d th2 = chain_from_paper(m, back);
     for (int i = 0; i < 5; ++i) EXPECT_NEAR(angle_difference(th2[i], th[i]), 0, 1e-12);
@@ -386,6 +384,29 @@ TEST(CoordinateMaps, RoundTripAndAgreeWithTheSpecJointAngles) {
   EXPECT_NEAR(p.hip.y(), robot.leg_length(), 1e-12);
   EXPECT_NEAR(p.torso_top.y(), robot.leg_length() + robot.torso.length, 1e-12);
   EXPECT_NEAR(p.swing_foot.norm(), 0, 1e-12);
+}
+
+// α is not wrapped: chain → paper → chain gives the same angles, not the same modulo 2π (a relabelled
+// rear tibia puts α anywhere in (0, 2π]; the half step interpolates α between the phase ends, where a
+// 2π jump would swing the stance leg a full turn). The δ stay in the joint-stop window.
+TEST(CoordinateMaps, AlphaIsKeptAsTheChainAngle) {
+  const ModelConstants m(rabbit());
+  std::mt19937_64 rng(9);
+  for (double alpha : {3.5, -3.6, 2 * kPi - 0.1, 1.2}) {
+    Vec5d q = random_q(rng);
+    q[0] = alpha;
+    const Vec5d th = chain_from_paper(m, q);
+    const Vec5d back = paper_from_chain<double>(th);
+    EXPECT_NEAR(back[0], alpha, 1e-12);
+    EXPECT_LT((chain_from_paper(m, back) - th).cwiseAbs().maxCoeff(), 1e-12) << alpha;
+    for (int k = 1; k < 5; ++k) EXPECT_NEAR(back[k], q[k], 1e-12);
+  }
+  // the SS end configuration of a half step is the relabelled DS start: its α is the rear tibia's
+  // angle plus π, and it survives the round trip unchanged
+  Vec5d rear;
+  rear << 1.3, -kPi + 0.2, -kPi + 0.1, -0.4, -kPi - 0.1;
+  const Vec5d th = relabel_angles<double>(chain_from_paper(m, rear));
+  EXPECT_NEAR(paper_from_chain<double>(th)[0], th[0], 0.0);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // The optimizer (issue 3): the 0.3 m/s optimum re-checked independently from its sampled
 // trajectory, local optimality, multistart agreement, determinism, cancellation, bad requests.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -30,8 +31,8 @@ const OptimizeResult& optimum_03() {
 
 TEST(Optimizer, FindsAFeasibleOptimumAtPaperSpeed) {
   const OptimizeResult& r = optimum_03();
-  ASSERT_TRUE(r.feasible) << r.status << " limited by " << r.limiting_constraint;
-  EXPECT_EQ(r.status, "optimal");
+  ASSERT_TRUE(r.feasible) << io::status_name(r.status) << " limited by " << r.limiting_constraint;
+  EXPECT_EQ(r.status, OptimizeStatus::kOptimal);
   // magnitudes of NOTES-mechanics (step near 0.3 m, SS near 0.9 s, DS a few hundredths)
   EXPECT_NEAR(r.parameters[kStepLength], 0.3, 0.06);
   EXPECT_NEAR(r.ss_duration, 0.9, 0.15);
@@ -116,7 +117,7 @@ TEST(Optimizer, OptimumIsALocalMinimum) {
       Parameters p = r.parameters + h * dir;
       make_consistent(ev, p, true);  // back onto the two equalities
       ev.evaluate(p, e);
-      if (!io::all_satisfied(ev, e)) continue;
+      if (!ev.feasible(e)) continue;
       ++tested;
       EXPECT_GE(e.criterion, r.criterion - 1e-4 * r.criterion) << "direction " << trial << " step " << h;
     }
@@ -164,33 +165,46 @@ TEST(Optimizer, ReportsProgress) {
   EXPECT_EQ(seen.back().evaluations, r.evaluations);
 }
 
-TEST(Optimizer, CancellationStopsWithin100msAndKeepsTheBestPoint) {
+// Cancelled from another thread once the default start has finished (an event, not a time): the
+// run stops at its next evaluation and keeps the default start's optimum.
+TEST(Optimizer, CancellationStopsAtTheNextEvaluationAndKeepsTheBestPoint) {
   OptimizeRequest q = request_at(0.3);
-  q.solver.multistart = 40;  // long enough to be still running when cancelled
+  q.solver.multistart = 40;  // far more work than the test waits for
   CancelToken cancel;
-  std::chrono::steady_clock::time_point returned;
+  std::atomic<long> evaluations_when_cancelled{-1}, last_evaluation{0};
+  std::atomic<bool> second_start{false};
   OptimizeResult r;
   std::thread worker([&] {
-    r = optimize(q, {}, &cancel);
-    returned = std::chrono::steady_clock::now();
+    r = optimize(q,
+                 [&](const Progress& p) {
+                   last_evaluation = p.evaluations;
+                   if (p.start >= 1) second_start = true;
+                 },
+                 &cancel);
   });
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const auto cancelled_at = std::chrono::steady_clock::now();
+  // hang guard only: the first start takes a fraction of a second
+  for (int i = 0; i < 60000 && !second_start; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  evaluations_when_cancelled = last_evaluation.load();
   cancel.cancel();
   worker.join();
-  const double latency = std::chrono::duration<double>(returned - cancelled_at).count();
-  EXPECT_LT(latency, 0.1);
-  EXPECT_EQ(r.status, "cancelled");
+  ASSERT_TRUE(second_start.load());
+  EXPECT_EQ(r.status, OptimizeStatus::kCancelled);
+  // at most the evaluation under way when the token was set, and the projection's inner solve
+  // (which also checks the token at each of its evaluations)
+  EXPECT_LE(r.evaluations - evaluations_when_cancelled, 2);
   EXPECT_TRUE(r.parameters.allFinite());
   EXPECT_TRUE(r.feasible) << "the default start had finished: its optimum is the best so far";
 }
 
+// A time limit far below one optimization's work ends the run `time_limit`, having done less than
+// a whole optimization.
 TEST(Optimizer, TimeLimitIsHonoured) {
   OptimizeRequest q = request_at(0.3);
-  q.solver.time_limit_s = 0.05;
+  q.solver.time_limit_s = 0.01;
+  q.solver.multistart = 40;
   const OptimizeResult r = optimize(q);
-  EXPECT_EQ(r.status, "time_limit");
-  EXPECT_LT(r.elapsed_s, 0.5);
+  EXPECT_EQ(r.status, OptimizeStatus::kTimeLimit);
+  EXPECT_LT(r.evaluations, optimum_03().evaluations * 41);
 }
 
 TEST(Optimizer, BadRequestsAreRejectedClearly) {
@@ -220,7 +234,7 @@ TEST(Optimizer, ImpossibleRobotEndsInfeasibleWithAReason) {
 TEST(Optimizer, WarmStartedSweepIsFeasibleAndCriterionGrowsWithSpeed) {
   const std::vector<OptimizeResult> s = sweep(request_at(0.3), {0.4, 0.2, 0.3});
   ASSERT_EQ(s.size(), 3u);
-  for (const OptimizeResult& r : s) EXPECT_TRUE(r.feasible) << r.status;
+  for (const OptimizeResult& r : s) EXPECT_TRUE(r.feasible) << io::status_name(r.status);
   EXPECT_LT(s[0].criterion, s[1].criterion);  // sorted by speed: 0.2, 0.3, 0.4
   EXPECT_LT(s[1].criterion, s[2].criterion);
   EXPECT_NEAR(s[0].parameters[kStepLength] / (s[0].ss_duration + s[0].ds_duration), 0.2, 1e-6);

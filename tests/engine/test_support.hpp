@@ -51,14 +51,10 @@ inline double angle_difference(double a, double b) {
   return std::remainder(a - b, 2 * kPi);
 }
 
-// Typical size of each of the 18 parameters (s, rad, m, rad/s, slopes), for perturbations and
+// Typical size of each of the 18 parameters (the engine's parameter table), for perturbations and
 // finite-difference steps.
 inline const Parameters& parameter_scale() {
-  static const Parameters s = [] {
-    Parameters v;
-    v << 0.05, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1, 0.05;
-    return v;
-  }();
+  static const Parameters s = parameter_scales();
   return s;
 }
 

@@ -210,9 +210,20 @@ TEST(ParametersDocument, EveryBadInputNamesItsField) {
 
 // ---- solver ------------------------------------------------------------------------------------------
 
+TEST(SolverDocument, StatusAndAlgorithmNamesRoundTrip) {
+  for (OptimizeStatus s : {OptimizeStatus::kOptimal, OptimizeStatus::kFeasibleNotConverged, OptimizeStatus::kInfeasible,
+                           OptimizeStatus::kUndefined, OptimizeStatus::kCancelled, OptimizeStatus::kTimeLimit})
+    EXPECT_EQ(parse_status(status_name(s)), s) << status_name(s);
+  EXPECT_STREQ(status_name(OptimizeStatus::kFeasibleNotConverged), "feasible_not_converged");
+  EXPECT_EQ(parse_status("finished"), std::nullopt);
+  EXPECT_EQ(parse_algorithm(algorithm_name(Algorithm::kAuglag)), Algorithm::kAuglag);
+  EXPECT_STREQ(algorithm_name(Algorithm::kSlsqp), "slsqp");
+  EXPECT_EQ(parse_algorithm("bfgs"), std::nullopt);
+}
+
 TEST(SolverDocument, RoundTrips) {
   SolverOptions s;
-  s.algorithm = "auglag";
+  s.algorithm = Algorithm::kAuglag;
   s.max_iterations = 123;
   s.time_limit_s = 12.5;
   s.multistart = 3;
@@ -273,8 +284,8 @@ TEST(ResultDocument, RoundTrips) {
   result.criterion = e.criterion;
   result.ss_duration = e.ss_duration;
   result.ds_duration = e.ds_duration;
-  result.status = "infeasible";
-  result.algorithm = "slsqp";
+  result.status = OptimizeStatus::kInfeasible;
+  result.algorithm = Algorithm::kSlsqp;
   result.iterations = 17;
   result.evaluations = 321;
   result.elapsed_s = 0.25;

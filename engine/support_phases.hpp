@@ -1,5 +1,8 @@
-// Internal to the engine: the templated pieces of a half step shared by the node-wise evaluation
-// (gait.cpp, double and AutoDiff) and the trajectory sampler (trajectory.cpp, double).
+// The physics of a half step, phase by phase: the gait's shape from its 18 parameters, then at one
+// instant the single-support state by (7)–(14) and (25), the double-support state by the closed
+// chain, (26) and the allocation (27)–(30). Templated on the scalar, shared by the node-wise
+// evaluation (gait.cpp, double and AutoDiff) and the trajectory sampler (trajectory.cpp, double).
+// Internal to the engine (namespace detail).
 #pragma once
 
 #include <algorithm>
@@ -19,11 +22,10 @@ using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, kParameterCount, 1>>;
 inline double val(double x) { return x; }
 inline double val(const AD& x) { return x.value(); }
 
-// Wrap to (−π, π] using the value only (the derivative of a 2π shift is zero).
+// wrap_angle under the name the trajectory sampler uses.
 template <class S>
 S wrap(const S& a) {
-  const double two_pi = 2 * std::numbers::pi;
-  return a - two_pi * std::floor((val(a) + std::numbers::pi) / two_pi);
+  return wrap_angle(a);
 }
 
 // Keep |x| ≥ floor with the sign of x (for denominators at undefined points; no effect elsewhere).
@@ -126,23 +128,6 @@ Vec5<S> configuration_with_foot(const ModelConstants& m, const S& alpha, const S
   return th;
 }
 
-// Paper coordinates from chain angles (templated twin of paper_from_chain).
-template <class S>
-Vec5<S> paper_q(const Vec5<S>& th) {
-  const double pi = std::numbers::pi;
-  const S knee1 = wrap(S(th[0] - th[1]));
-  const S hip1 = wrap(S(th[1] - th[2]));
-  const S hip2 = wrap(S(th[3] - th[2] + pi));
-  const S knee2 = wrap(S(th[4] - th[3]));
-  Vec5<S> q;
-  q[0] = th[0];
-  q[1] = -knee1 - pi;
-  q[2] = -hip1 - pi;
-  q[3] = q[2] - (-hip2 - pi);
-  q[4] = -knee2 - pi;
-  return q;
-}
-
 // Swing-leg slopes δ3*, δ4* giving zero swing-foot velocity (NOTES: a 2×2 solve).
 template <class S>
 void swing_slopes_for_rest(const ModelConstants& m, const Vec5<S>& th, const S& s1, const S& s2, S& s3, S& s4) {
@@ -201,7 +186,7 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   const Vec2<S> swing_foot_int(p[kSwingFootXInt], p[kSwingFootYInt]);
   g.th_int = configuration_with_foot(m, alpha_int, p[kDelta1Int], p[kTorsoInt], swing_foot_int, margin, g.reach_int);
 
-  const Vec5<S> q_iss = paper_q(th_iss), q_fss = paper_q(th_fss), q_int = paper_q(g.th_int);
+  const Vec5<S> q_iss = paper_from_chain(th_iss), q_fss = paper_from_chain(th_fss), q_int = paper_from_chain(g.th_int);
   S s3i, s4i, s3f, s4f;
   swing_slopes_for_rest(m, th_iss, p[kDelta1SlopeIss], p[kDelta2SlopeIss], s3i, s4i);
   swing_slopes_for_rest(m, th_fss, p[kDelta1SlopeFss], p[kDelta2SlopeFss], s3f, s4f);
@@ -230,7 +215,7 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   const S slope2_ids = (thd_ids[2] - thd_ids[1]) / alpha_dot_ids_safe;
   g.ds_dalpha = away_from_zero(S(g.alpha_fds - g.alpha_ids), 1e-6);
   g.ds_alpha = hermite(g.alpha_ids, S(g.alpha_dot_ids * g.T_ds), g.alpha_fds, S(g.alpha_dot_fds * g.T_ds));
-  const Vec5<S> q_ids = paper_q(g.th_ids), q_fds = paper_q(g.th_fds);
+  const Vec5<S> q_ids = paper_from_chain(g.th_ids), q_fds = paper_from_chain(g.th_fds);
   g.ds_delta[0] = hermite(q_ids[1], S(slope1_ids * g.ds_dalpha), q_fds[1], S(p[kDelta1SlopeIss] * g.ds_dalpha));
   g.ds_delta[1] = hermite(q_ids[2], S(slope2_ids * g.ds_dalpha), q_fds[2], S(p[kDelta2SlopeIss] * g.ds_dalpha));
   return g;
@@ -388,7 +373,7 @@ void ds_kinematics(const ModelConstants& m, const Limits& limits, const GaitShap
   thdd[4] = (c4[0] * r2[1] - r2[0] * c4[1]) / det;
   st.alpha_dot = alpha_dot;
   st.alpha_ddot = alpha_ddot;
-  q = paper_q(th);
+  q = paper_from_chain(th);
 }
 
 // DS torques and reactions: R2y from (26), R1 from (6), R2x by the allocation (27)–(30).

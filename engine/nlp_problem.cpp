@@ -1,0 +1,219 @@
+#include "engine/nlp_problem.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+
+namespace gaitsynth {
+
+namespace {
+// Diagnostics on stderr, one line per evaluation: GAITSYNTH_DEBUG_EVAL.
+const bool kDebugEvaluations = std::getenv("GAITSYNTH_DEBUG_EVAL") != nullptr;
+// Evaluations of the inner solve of the projection (31).
+constexpr int kProjectionEvaluations = 60;
+}  // namespace
+
+Parameters search_scale(const Parameters& at) {
+  Parameters v = parameter_scales();
+  for (int i : {kAlphaDotIss, kAlphaDotFss}) v[i] = std::clamp(std::abs(at[i]), 0.05, 0.5);
+  return v;
+}
+
+NlpProblem::NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin,
+                       double criterion_scale, int max_level)
+    : ev_(ev),
+      e_(ev.make_evaluation()),
+      origin_(origin),
+      scale_(search_scale(origin)),
+      mode_(mode),
+      margin_(margin),
+      c_scale_(criterion_scale),
+      best_criterion_(std::numeric_limits<double>::infinity()) {
+  for (const ConstraintGroup& g : ev.layout().groups) {
+    if (mode == Mode::kReachLevels && g.level > max_level) continue;
+    if (mode == Mode::kProject && !g.required_for_evaluation) continue;
+    for (int r = 0; r < g.rows; ++r)
+      (g.kind == ConstraintKind::kEquality ? equality_rows_ : inequality_rows_).push_back(g.first_row + r);
+  }
+  for (const ConstraintGroup& g : ev.layout().groups)
+    if (g.required_for_evaluation)
+      for (int r = 0; r < g.rows; ++r) defining_rows_.push_back(g.first_row + r);
+  all_inequality_rows_ = inequality_rows_;
+  row_margin_.assign(ev.layout().rows, margin);
+}
+
+void NlpProblem::set_group_margins(const std::vector<double>& group_margin) {
+  const ConstraintLayout& layout = ev_.layout();
+  const ChebyshevRule& rule = ev_.ss_rule();
+  for (size_t gi = 0; gi < layout.groups.size(); ++gi) {
+    const ConstraintGroup& g = layout.groups[gi];
+    if (g.kind == ConstraintKind::kEquality) continue;
+    for (int r = 0; r < g.rows; ++r) {
+      double m = margin_ + group_margin[gi];
+      // Clearance rows next to the phase ends are exempt: foot and parabola both meet the ground
+      // there, the row is structurally zero.
+      if (static_cast<int>(gi) == GaitEvaluator::kSwingClearance) {
+        const double s = 0.5 * (1.0 - rule.x()[r + 1]);
+        if (s < 0.05 || s > 0.95) m = margin_;
+      }
+      row_margin_[g.first_row + r] = m;
+    }
+  }
+}
+
+// SLSQP's cost grows with the number of rows, and most rows (joint rates, torque template, far-off
+// stops) are far from active.
+bool NlpProblem::update_working_set(const Evaluation& e, double threshold) {
+  std::vector<char> in(e.g.size(), 0);
+  if (working_set_active_)
+    for (int r : inequality_rows_) in[r] = 1;
+  bool grew = false;
+  std::vector<int> rows;
+  for (int r : all_inequality_rows_) {
+    const bool near = e.g[r] > -threshold;
+    if (in[r] || near) rows.push_back(r);
+    if (!in[r] && near && working_set_active_) grew = true;
+  }
+  inequality_rows_ = rows;
+  working_set_active_ = true;
+  return grew;
+}
+
+Parameters NlpProblem::to_p(const double* x) const {
+  Parameters p;
+  for (int i = 0; i < kParameterCount; ++i) p[i] = origin_[i] + scale_[i] * x[i];
+  return p;
+}
+
+std::vector<double> NlpProblem::to_x(const Parameters& p) const {
+  std::vector<double> x(kParameterCount);
+  for (int i = 0; i < kParameterCount; ++i) x[i] = (p[i] - origin_[i]) / scale_[i];
+  return x;
+}
+
+const Evaluation& NlpProblem::evaluate(const double* x) {
+  if (have_ && std::equal(x, x + kParameterCount, x_cached_.begin())) return e_;
+  std::copy(x, x + kParameterCount, x_cached_.begin());
+  const Parameters p = to_p(x);
+  ev_.evaluate_with_gradient(p, e_);
+  if (mode_ == Mode::kFull && !e_.defined) project(p);
+  if (mode_ == Mode::kFull && e_.defined) last_defined_ = p, have_defined_ = true;
+  have_ = true;
+  ++evaluations_;
+  if (kDebugEvaluations) {
+    double worst = -1e300;
+    for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + row_margin_[r]);
+    for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r]));
+    std::fprintf(stderr, "  eval %d C=%.9g viol=%.3g defined=%d\n", evaluations_, e_.criterion, worst, e_.defined);
+  }
+  if (mode_ == Mode::kFull && e_.defined && within_tolerance(e_) && e_.criterion < best_criterion_) {
+    best_criterion_ = e_.criterion;
+    best_p_ = p;
+  }
+  if (on_evaluation) on_evaluation(e_, evaluations_);
+  return e_;
+}
+
+void NlpProblem::check_stop() const {
+  if (should_stop && should_stop()) throw StopRequested();
+}
+
+double NlpProblem::objective(const double* x, double* grad) {
+  check_stop();
+  if (mode_ != Mode::kFull) {  // (31): the nearest point (to the origin) where the constraints hold
+    double v = 0;
+    for (int i = 0; i < kParameterCount; ++i) {
+      v += x[i] * x[i];
+      if (grad) grad[i] = 2 * x[i];
+    }
+    return v;
+  }
+  const Evaluation& e = evaluate(x);
+  if (grad)
+    for (int i = 0; i < kParameterCount; ++i) grad[i] = e.criterion_gradient[i] * scale_[i] / c_scale_;
+  return e.criterion / c_scale_;
+}
+
+void NlpProblem::constraints(const std::vector<int>& rows, bool inequality, unsigned m, double* result,
+                             const double* x, double* grad) {
+  check_stop();
+  const Evaluation& e = evaluate(x);
+  for (unsigned k = 0; k < m; ++k) {
+    const int r = rows[k];
+    result[k] = e.g[r] + (inequality ? row_margin_[r] : 0.0);
+    if (grad)
+      for (int i = 0; i < kParameterCount; ++i) grad[k * kParameterCount + i] = e.jacobian(r, i) * scale_[i];
+  }
+}
+
+void NlpProblem::attach(nlopt::opt& opt) {
+  opt.set_min_objective(
+      [](unsigned, const double* x, double* g, void* d) { return static_cast<NlpProblem*>(d)->objective(x, g); },
+      this);
+  opt.add_inequality_mconstraint(
+      [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
+        auto* pr = static_cast<NlpProblem*>(d);
+        pr->constraints(pr->inequality_rows_, true, m, r, x, g);
+      },
+      this, std::vector<double>(inequality_rows_.size(), kSolverInequalityTolerance));
+  if (!equality_rows_.empty())
+    opt.add_equality_mconstraint(
+        [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
+          auto* pr = static_cast<NlpProblem*>(d);
+          pr->constraints(pr->equality_rows_, false, m, r, x, g);
+        },
+        this, std::vector<double>(equality_rows_.size(), kSolverEqualityTolerance));
+}
+
+bool NlpProblem::within_tolerance(const Evaluation& e) const {
+  for (int r : all_inequality_rows_)
+    if (e.g[r] + row_margin_[r] > kSearchTolerance) return false;
+  for (int r : equality_rows_)
+    if (std::abs(e.g[r]) > kSearchTolerance) return false;
+  return true;
+}
+
+std::optional<Parameters> NlpProblem::best_feasible() const {
+  if (best_criterion_ == std::numeric_limits<double>::infinity()) return std::nullopt;
+  return best_p_;
+}
+
+// The projection (31) for an undefined point p0: the nearest defined p_M, reached by a small inner
+// solve, then every value is its first-order extrapolation from p_M (the defining rows keep their
+// true values at p0), so the solver sees continuous, finite functions.
+void NlpProblem::project(const Parameters& p0) {
+  if (!have_defined_) return;  // nothing to project onto: keep the finite safeguarded values
+  NlpProblem inner(ev_, p0, Mode::kProject, kProjectionMargin, 1.0);
+  nlopt::opt opt(nlopt::LD_SLSQP, kParameterCount);
+  inner.attach(opt);
+  opt.set_maxeval(kProjectionEvaluations);
+  opt.set_xtol_rel(1e-8);
+  std::vector<double> x = inner.to_x(last_defined_);
+  double f;
+  try {
+    opt.optimize(x, f);
+  } catch (const std::exception&) {
+    // the inner solve's last point is still the best guess of p_M: checked just below
+  }
+  Parameters pm = inner.to_p(x.data());
+  Evaluation em = ev_.make_evaluation();
+  ev_.evaluate_with_gradient(pm, em);
+  if (!em.defined) {
+    pm = last_defined_;
+    ev_.evaluate_with_gradient(pm, em);
+  }
+  const Parameters dp = p0 - pm;
+  std::vector<bool> keep(e_.g.size(), false);
+  for (int r : defining_rows_) keep[r] = true;
+  for (int r = 0; r < e_.g.size(); ++r) {
+    if (keep[r]) continue;
+    e_.g[r] = em.g[r] + em.jacobian.row(r).dot(dp.transpose());
+    e_.jacobian.row(r) = em.jacobian.row(r);
+  }
+  e_.criterion = em.criterion + em.criterion_gradient.dot(dp.transpose());
+  e_.criterion_gradient = em.criterion_gradient;
+}
+
+}  // namespace gaitsynth

@@ -1,0 +1,92 @@
+// The optimizer's NLP adapter: one NLopt problem over scaled variables x = (p − origin) / scale,
+// with an evaluation cache (objective and constraint callbacks at the same x share one evaluation),
+// the projection (31) for points where the half step cannot be computed, a working set of
+// near-active rows and the best point seen that satisfied every row.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include <nlopt.hpp>
+
+#include "engine/gait.hpp"
+
+namespace gaitsynth {
+
+// Typical size of each parameter around a point (the parameter table's scales). The two α̇ take
+// the size of their own value: slow gaits have slow α̇, and a fixed scale leaves SLSQP badly
+// conditioned there.
+Parameters search_scale(const Parameters& at);
+
+// Thrown out of NLopt's callbacks when the run must stop (cancel or time limit).
+class StopRequested : public std::exception {};
+
+class NlpProblem {
+ public:
+  // kReachLevels: the nearest point where levels 0..max_level hold (stage 1); kProject: the
+  // nearest point where the step is computable (31); kFull: the whole problem.
+  enum class Mode { kReachLevels, kProject, kFull };
+
+  NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale,
+             int max_level = 4);
+
+  // Per-group margins (rows ≤ −margin), learned from the dense verification: they absorb what the
+  // search grid cannot see between its nodes.
+  void set_group_margins(const std::vector<double>& group_margin);
+
+  // Working set: only rows above −threshold go to the solver; the others are checked after each
+  // solve and added when violated. Returns whether the set grew.
+  bool update_working_set(const Evaluation& e, double threshold);
+
+  Parameters to_p(const double* x) const;
+  std::vector<double> to_x(const Parameters& p) const;
+
+  // Evaluation (with gradient) at x, cached.
+  const Evaluation& evaluate(const double* x);
+
+  // NLopt callbacks.
+  double objective(const double* x, double* grad);
+  void constraints(const std::vector<int>& rows, bool inequality, unsigned m, double* result, const double* x,
+                   double* grad);
+  // Hands objective and constraints (the current working set) to `opt`.
+  void attach(nlopt::opt& opt);
+
+  // Every row within its margin, to kSearchTolerance.
+  bool within_tolerance(const Evaluation& e) const;
+  // The best point seen that satisfied every row (SLSQP's last iterate need not be it).
+  std::optional<Parameters> best_feasible() const;
+
+  const std::vector<int>& inequality_rows() const { return inequality_rows_; }
+  const std::vector<int>& equality_rows() const { return equality_rows_; }
+  int evaluations() const { return evaluations_; }
+  const Parameters& scale() const { return scale_; }
+  void set_last_defined(const Parameters& p) { last_defined_ = p, have_defined_ = true; }
+
+  // Hooks set by the stage pipeline.
+  std::function<void(const Evaluation&, int)> on_evaluation;
+  std::function<bool()> should_stop;
+
+ private:
+  void check_stop() const;
+  void project(const Parameters& p0);
+
+  const GaitEvaluator& ev_;
+  Evaluation e_;
+  Parameters origin_, scale_;
+  Mode mode_;
+  double margin_, c_scale_;
+  std::vector<double> row_margin_;
+  std::vector<int> inequality_rows_, equality_rows_, defining_rows_, all_inequality_rows_;
+  bool working_set_active_ = false;
+  std::array<double, kParameterCount> x_cached_{};
+  bool have_ = false;
+  int evaluations_ = 0;
+  Parameters last_defined_ = Parameters::Zero();
+  bool have_defined_ = false;
+  double best_criterion_;
+  Parameters best_p_ = Parameters::Zero();
+};
+
+}  // namespace gaitsynth

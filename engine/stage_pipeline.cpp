@@ -1,0 +1,297 @@
+#include "engine/stage_pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <optional>
+#include <string>
+
+namespace gaitsynth {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Diagnostics on stderr, one line per stage: GAITSYNTH_DEBUG_OPT.
+const bool kDebugStages = std::getenv("GAITSYNTH_DEBUG_OPT") != nullptr;
+
+// Rounds of verification-driven group margins on the search grid.
+constexpr int kMarginRounds = 3;
+// Smoothing of the last polish: small enough that the exact law's verification agrees within
+// tolerance, large enough that SLSQP still sees a differentiable problem.
+constexpr double kPolishSmoothing = 0.005;
+// NLopt 2.7.1's SLSQP may stop on ftol/xtol at an infeasible iterate: restarts from there.
+constexpr int kMaxRestarts = 4;
+constexpr int kMaxWorkingSetRounds = 4;
+constexpr double kWorkingSetThreshold = 0.3;  // scaled rows below −0.3 wait outside the working set
+// The criterion is scaled so that its gradient in the scaled variables starts at this size:
+// SLSQP's first step is a gradient step (identity Hessian), which must not leap across the strongly
+// nonlinear region around the start.
+constexpr double kInitialSlope = 0.05;
+constexpr double kRefinementTrust = 1.0;  // scaled units: refinement stages only correct
+
+}  // namespace
+
+StagePipeline::StagePipeline(const OptimizeRequest& request, const ProgressCallback& progress,
+                             const CancelToken* cancel)
+    : request_(request),
+      progress_(progress),
+      cancel_(cancel),
+      verifier_(request.robot, request.limits, verification_settings(request)),
+      verified_(verifier_.make_evaluation()) {}
+
+double StagePipeline::elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+double StagePipeline::remaining() const { return request_.solver.time_limit_s - elapsed(); }
+bool StagePipeline::stop_requested() const { return (cancel_ && cancel_->is_cancelled()) || remaining() <= 0; }
+
+EvaluationSettings StagePipeline::search_settings(double smoothing, int ss_intervals, int ds_intervals) const {
+  EvaluationSettings s;
+  s.speed = request_.speed;
+  s.ss_intervals = ss_intervals;
+  s.ds_intervals = ds_intervals;
+  s.friction_smoothing = smoothing;
+  s.coulomb_friction = request_.coulomb_friction;
+  return s;
+}
+
+// `trust` > 0 keeps every scaled variable within ±trust of the start (refinement stages).
+StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode,
+                                     int level, double trust, const std::vector<double>* group_margins) {
+  const bool full = mode == NlpProblem::Mode::kFull;
+  const Robot& robot = request_.robot;
+  double c_scale = 0.1 * std::pow(robot.total_mass() * robot.gravity * robot.leg_length(), 2);
+  bool start_defined = false;
+  if (full) {
+    Evaluation e0 = ev.make_evaluation();
+    ev.evaluate_with_gradient(start_p, e0);
+    start_defined = e0.defined;
+    if (e0.defined) {
+      const Parameters scale = search_scale(start_p);
+      double slope = 0;
+      for (int i = 0; i < kParameterCount; ++i) slope = std::max(slope, std::abs(e0.criterion_gradient[i] * scale[i]));
+      c_scale = std::max(slope / kInitialSlope, 1e-6 * std::abs(e0.criterion) + 1e-12);
+    }
+  }
+  NlpProblem problem(ev, start_p, mode, full ? 0.0 : kReachLevelMargin, c_scale, level);
+  if (group_margins) problem.set_group_margins(*group_margins);
+  if (start_defined) problem.set_last_defined(start_p);
+  problem.should_stop = [this] { return stop_requested(); };
+  problem.on_evaluation = [&](const Evaluation& e, int n) {
+    ++evaluations_;
+    if (!progress_) return;
+    Progress pr;
+    pr.level = level;
+    pr.iteration = n;
+    pr.criterion = e.defined ? e.criterion : std::numeric_limits<double>::quiet_NaN();
+    pr.max_violation = e.g.maxCoeff();
+    pr.evaluations = evaluations_;
+    pr.elapsed_s = elapsed();
+    pr.start = start_index_;
+    progress_(pr);
+  };
+
+  Parameters lo, hi;
+  parameter_bounds(robot.leg_length(), lo, hi);
+  std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
+  for (int i = 0; i < kParameterCount; ++i) {
+    xlo[i] = std::min((lo[i] - start_p[i]) / problem.scale()[i], 0.0);  // the start itself stays admissible
+    xhi[i] = std::max((hi[i] - start_p[i]) / problem.scale()[i], 0.0);
+    if (trust > 0) xlo[i] = std::max(xlo[i], -trust), xhi[i] = std::min(xhi[i], trust);
+  }
+  const bool auglag = request_.solver.algorithm == Algorithm::kAuglag;
+  auto make_opt = [&] {
+    nlopt::opt opt(auglag ? nlopt::AUGLAG : nlopt::LD_SLSQP, kParameterCount);
+    if (auglag) {
+      nlopt::opt local(nlopt::LD_SLSQP, kParameterCount);
+      local.set_xtol_rel(kStageStepTolerance);
+      local.set_ftol_rel(kStageCriterionTolerance);
+      local.set_maxeval(request_.solver.max_iterations);
+      opt.set_local_optimizer(local);
+    }
+    opt.set_lower_bounds(xlo);
+    opt.set_upper_bounds(xhi);
+    problem.attach(opt);
+    opt.set_maxeval(request_.solver.max_iterations);
+    opt.set_xtol_rel(kStageStepTolerance);
+    opt.set_ftol_rel(kStageCriterionTolerance);
+    opt.set_maxtime(std::max(remaining(), 1e-3));
+    return opt;
+  };
+
+  std::vector<double> x(kParameterCount, 0.0);
+  StageResult out;
+  nlopt::result code = nlopt::FAILURE;
+  double f = 0;
+  if (full) problem.update_working_set(problem.evaluate(x.data()), kWorkingSetThreshold);
+  for (int round = 0; round < kMaxWorkingSetRounds; ++round) {
+    nlopt::opt opt = make_opt();
+    // NLopt 2.7.1's SLSQP may stop on ftol/xtol at an infeasible iterate (fixed upstream after
+    // 2.7.1): restart it from there, with a fresh quasi-Newton model, while that happens.
+    for (int attempt = 0; attempt < kMaxRestarts; ++attempt) {
+      try {
+        code = opt.optimize(x, f);
+      } catch (const StopRequested&) {
+        out.cancelled = cancel_ && cancel_->is_cancelled();
+        out.timed_out = !out.cancelled;
+        break;
+      } catch (const nlopt::roundoff_limited&) {
+        code = nlopt::ROUNDOFF_LIMITED;
+      } catch (const std::exception&) {
+        code = nlopt::FAILURE;
+      }
+      if (code == nlopt::MAXTIME_REACHED || remaining() <= 0) out.timed_out = true;
+      if (cancel_ && cancel_->is_cancelled()) out.cancelled = true;
+      if (out.timed_out || out.cancelled || code == nlopt::MAXEVAL_REACHED) break;
+      if (problem.within_tolerance(problem.evaluate(x.data()))) break;
+      opt.set_maxtime(remaining());
+    }
+    if (out.cancelled || out.timed_out || !full) break;
+    if (!problem.update_working_set(problem.evaluate(x.data()), kWorkingSetThreshold)) break;
+  }
+  // NLopt leaves x at its last iterate; prefer the best point that satisfied every row
+  out.p = problem.to_p(x.data());
+  if (full) {
+    const Evaluation& e_last = problem.evaluate(x.data());
+    const bool last_ok = e_last.defined && problem.within_tolerance(e_last);
+    const double last_criterion = e_last.criterion;
+    const std::optional<Parameters> best = problem.best_feasible();
+    if (best && (!last_ok || problem.evaluate(problem.to_x(*best).data()).criterion < last_criterion)) out.p = *best;
+  }
+  if (out.cancelled) out.timed_out = false;
+  out.converged = code != nlopt::MAXEVAL_REACHED;
+  out.evaluations = problem.evaluations();
+  if (kDebugStages) {
+    Evaluation e = ev.make_evaluation();
+    ev.evaluate(out.p, e);
+    std::string worst;
+    double wv = -1e300;
+    for (const ConstraintGroup& g : ev.layout().groups)
+      if (ev.group_value(g, e.g) > wv) wv = ev.group_value(g, e.g), worst = g.name;
+    std::fprintf(stderr, "stage level=%d ss=%d ds=%d eps=%g code=%d evals=%d C=%.9g defined=%d worst=%s %g\n", level,
+                 ev.settings().ss_intervals, ev.settings().ds_intervals, ev.settings().friction_smoothing,
+                 static_cast<int>(code), out.evaluations, e.criterion, e.defined, worst.c_str(), wv);
+  }
+  return out;
+}
+
+// Verification: exact friction law, dense grid.
+void StagePipeline::verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values) {
+  verifier_.evaluate(p, verified_);
+  const Evaluation& e = verified_;
+  r.parameters = p;
+  r.defined = e.defined;
+  r.criterion = e.criterion;
+  r.ss_duration = e.ss_duration;
+  r.ds_duration = e.ds_duration;
+  r.feasible = verifier_.feasible(e);
+  r.limiting_constraint.clear();
+  if (group_values) group_values->clear();
+  double worst = -std::numeric_limits<double>::infinity();
+  for (const ConstraintGroup& g : verifier_.layout().groups) {
+    const double v = verifier_.group_value(g, e.g);
+    if (group_values) group_values->push_back(v);
+    if (v > worst) worst = v, r.limiting_constraint = g.name;
+  }
+  if (r.feasible) r.limiting_constraint.clear();
+}
+
+OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) {
+  start_index_ = start_index;
+  OptimizeResult r;
+  r.algorithm = request_.solver.algorithm;
+  Parameters p = p0;
+  const std::vector<double>& smoothing = request_.solver.friction_smoothing;
+  const int ss0 = request_.solver.ss_intervals, ds0 = request_.solver.ds_intervals;
+  // stage 1: levels 0–4 (the half step exists), by the projection (31) of the start
+  {
+    const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.front(), ss0, ds0));
+    Evaluation e = ev.make_evaluation();
+    // the paper's Fig. 3: level by level, each stage keeping the levels before it
+    for (int level = 0; level <= ev.layout().max_defining_level; ++level) {
+      ev.evaluate(p, e);
+      bool holds = true;
+      for (const ConstraintGroup& g : ev.layout().groups)
+        if (g.level <= level && ev.group_value(g, e.g) > 0) holds = false;
+      if (holds) continue;
+      StageResult s = run_stage(ev, p, NlpProblem::Mode::kReachLevels, level);
+      r.iterations += s.evaluations;
+      p = s.p;
+      if (s.cancelled || s.timed_out) return finish(p, r, s);
+    }
+  }
+  // stage 2: the full problem, over the friction-smoothing continuation
+  StageResult last;
+  for (const double eps : smoothing) {
+    const GaitEvaluator ev(request_.robot, request_.limits, search_settings(eps, ss0, ds0));
+    last = run_stage(ev, p, NlpProblem::Mode::kFull, 5);
+    r.iterations += last.evaluations;
+    p = last.p;
+    if (last.cancelled || last.timed_out) return finish(p, r, last);
+  }
+  // Semi-infinite constraints: what the dense, exact verification finds between the search
+  // nodes becomes a margin of that group on the search grid, and the search is resumed there.
+  {
+    const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
+    std::vector<double> group_values, group_margins(ev.layout().groups.size(), 0.0);
+    for (int round = 0;; ++round) {
+      verify(p, r, &group_values);
+      if (r.feasible || round == kMarginRounds) break;
+      for (size_t g = 0; g < group_values.size(); ++g)
+        if (group_values[g] > kConstraintTolerance) group_margins[g] += group_values[g] + 2 * kConstraintTolerance;
+      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &group_margins);
+      r.iterations += s.evaluations;
+      if (s.cancelled || s.timed_out) return finish(s.p, r, s);
+      p = s.p;
+      last = s;
+    }
+  }
+  // Fallback: the same problem on a grid twice as fine.
+  if (!r.feasible) {
+    const GaitEvaluator ev(request_.robot, request_.limits,
+                           search_settings(smoothing.back(), std::min(2 * ss0, request_.solver.verify_ss_intervals),
+                                           std::min(2 * ds0, request_.solver.verify_ds_intervals)));
+    const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    r.iterations += s.evaluations;
+    if (s.cancelled || s.timed_out) return finish(s.p, r, s);
+    OptimizeResult candidate = r;
+    verify(s.p, candidate);
+    if (candidate.feasible) r = candidate, p = s.p, last = s;
+  }
+  // Polish on the verification grid itself, friction nearly exact then exact (the smoothed law
+  // underestimates |τ| where a joint's rate crosses zero: it matters when the motor template is
+  // active), so that the semi-infinite constraints hold between the search nodes.
+  for (const double eps : {kPolishSmoothing, 0.0}) {
+    if (r.feasible) break;
+    EvaluationSettings fine = verification_settings(request_);
+    fine.friction_smoothing = eps;
+    const GaitEvaluator ev(request_.robot, request_.limits, fine);
+    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    r.iterations += polish.evaluations;
+    OptimizeResult candidate = r;
+    verify(polish.p, candidate);
+    if (candidate.feasible || polish.cancelled || polish.timed_out) {
+      r = candidate;
+      p = polish.p;
+      last = polish;
+    }
+    if (polish.cancelled || polish.timed_out) return finish(p, r, last);
+  }
+  return finish(p, r, last);
+}
+
+OptimizeResult StagePipeline::finish(const Parameters& p, OptimizeResult& r, const StageResult& s) {
+  verify(p, r);
+  r.evaluations = evaluations_;
+  r.elapsed_s = elapsed();
+  if (s.cancelled) r.status = OptimizeStatus::kCancelled;
+  else if (s.timed_out) r.status = OptimizeStatus::kTimeLimit;
+  else if (!r.defined) r.status = OptimizeStatus::kUndefined;
+  else if (!r.feasible) r.status = OptimizeStatus::kInfeasible;
+  else if (!s.converged) r.status = OptimizeStatus::kFeasibleNotConverged;
+  else r.status = OptimizeStatus::kOptimal;
+  return r;
+}
+
+}  // namespace gaitsynth

@@ -1,0 +1,50 @@
+// The stages of one optimization from one starting point (docs/method.md, "The optimizer"):
+// levels 0–4 one after another (the paper's Fig. 3), the full problem over the friction-smoothing
+// continuation, then verification on the dense exact grid with its fallbacks.
+#pragma once
+
+#include <chrono>
+
+#include "engine/nlp_problem.hpp"
+#include "engine/optimizer.hpp"
+
+namespace gaitsynth {
+
+struct StageResult {
+  Parameters p = Parameters::Zero();
+  int evaluations = 0;
+  bool cancelled = false, timed_out = false;
+  bool converged = false;  // the solver's own convergence test fired (not the evaluation budget)
+};
+
+class StagePipeline {
+ public:
+  StagePipeline(const OptimizeRequest& request, const ProgressCallback& progress, const CancelToken* cancel);
+
+  // The whole pipeline from p0; `start_index` is reported in the progress (0 = default or warm start).
+  OptimizeResult from_start(const Parameters& p0, int start_index);
+
+  EvaluationSettings search_settings(double smoothing, int ss_intervals, int ds_intervals) const;
+  double elapsed() const;
+  bool stop_requested() const;
+  long evaluations() const { return evaluations_; }
+
+ private:
+  StageResult run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode, int level,
+                        double trust = 0, const std::vector<double>* group_margins = nullptr);
+  void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr);
+  OptimizeResult finish(const Parameters& p, OptimizeResult& r, const StageResult& s);
+  double remaining() const;
+
+  const OptimizeRequest& request_;
+  const ProgressCallback& progress_;
+  const CancelToken* cancel_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  long evaluations_ = 0;
+  int start_index_ = 0;
+  // The exact-law, dense-grid evaluator every answer is checked with, built once per run.
+  const GaitEvaluator verifier_;
+  Evaluation verified_;
+};
+
+}  // namespace gaitsynth

@@ -1,0 +1,70 @@
+// Sweeps over speed: the grid of asked speeds, and chains on several threads giving the same points.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/io/documents.hpp"
+#include "engine/optimizer.hpp"
+
+namespace gaitsynth {
+namespace {
+
+OptimizeRequest request_at(double speed) {
+  OptimizeRequest r;
+  r.speed = speed;
+  r.robot = rabbit();
+  r.limits = default_limits();
+  return r;
+}
+
+TEST(SpeedGrid, IsTheExactDecimalAsked) {
+  const std::vector<double> g = speed_grid(0.1, 0.8, 0.05);
+  ASSERT_EQ(g.size(), 15u);
+  EXPECT_EQ(g[1], 0.15);  // by accumulation: 0.15000000000000002
+  EXPECT_EQ(g[4], 0.3);   // 0.30000000000000004
+  EXPECT_EQ(g.back(), 0.8);
+  EXPECT_EQ(nlohmann::json(g[1]).dump(), "0.15");
+  EXPECT_EQ(speed_grid(0.3, 0.3, 0.1), std::vector<double>{0.3});
+  EXPECT_EQ(speed_grid(0.1, 0.35, 0.1).size(), 3u);  // 0.1, 0.2, 0.3: 0.35 is not reached
+  EXPECT_TRUE(speed_grid(0.5, 0.4, 0.1).empty());
+}
+
+// Two chains at once give the points one chain gives: the same speeds in the same order, each
+// feasible, at the same optimum.
+TEST(Sweep, TwoThreadsGiveTheSamePointsAsOne) {
+  const std::vector<double> speeds = {0.35, 0.2, 0.3, 0.25};
+  const std::vector<OptimizeResult> one = sweep(request_at(0.3), speeds, {}, nullptr, 1);
+  const std::vector<OptimizeResult> two = sweep(request_at(0.3), speeds, {}, nullptr, 2);
+  ASSERT_EQ(one.size(), 4u);
+  ASSERT_EQ(two.size(), 4u);
+  const double sorted[] = {0.2, 0.25, 0.3, 0.35};
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_TRUE(one[i].feasible && two[i].feasible) << sorted[i];
+    EXPECT_NEAR(one[i].parameters[kStepLength] / (one[i].ss_duration + one[i].ds_duration), sorted[i], 1e-6);
+    EXPECT_NEAR(two[i].parameters[kStepLength] / (two[i].ss_duration + two[i].ds_duration), sorted[i], 1e-6);
+    EXPECT_NEAR(two[i].criterion, one[i].criterion, 2e-3 * one[i].criterion) << sorted[i];
+  }
+}
+
+TEST(Sweep, ProgressFromTwoThreadsNamesEverySpeed) {
+  std::vector<int> seen(3, 0);
+  int calls = 0;
+  sweep(request_at(0.3), {0.2, 0.3, 0.4},
+        [&](const Progress& p) {
+          ++calls;  // serialized by the sweep: no lock needed here
+          ASSERT_GE(p.sweep_point, 0);
+          ASSERT_LT(p.sweep_point, 3);
+          ASSERT_EQ(p.sweep_points.size(), 3u);
+          seen[p.sweep_point] = 1;
+        },
+        nullptr, 2);
+  EXPECT_GT(calls, 0);
+  EXPECT_EQ(seen, (std::vector<int>{1, 1, 1}));
+}
+
+TEST(Sweep, BadSpeedIsRejectedBeforeAnyWork) {
+  EXPECT_THROW(sweep(request_at(0.3), {0.2, -1.0}, {}, nullptr, 2), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace gaitsynth
