@@ -2,7 +2,9 @@
 // trajectory (JSON and CSV) → cancel another → delete; events, warm starts, sweeps, paging,
 // ETags, images, the token, static files.
 #include <atomic>
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 #include "tests/server/server_process.hpp"
 
@@ -352,8 +354,15 @@ TEST(ServerFlow, RobotHealthMetricsAndIndex) {
 
   const std::string id = submit(c, quick_job())["id"];
   wait_for(c, id, {"succeeded", "failed"});
-  res = c.Get("/metrics");
-  ASSERT_EQ(res->status, 200);
+  // the job's metrics are counted just after its final state is stored: poll until they show
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    res = c.Get("/metrics");
+    ASSERT_EQ(res->status, 200);
+    if (res->body.find("gaitsynth_jobs{status=\"succeeded\"} 1") != std::string::npos &&
+        res->body.find("kind=\"optimize\",le=\"+Inf\"} 1") != std::string::npos)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   EXPECT_EQ(res->get_header_value("Content-Type").rfind("text/plain; version=0.0.4", 0), 0u);
   for (const char* needle :
        {"gaitsynth_http_requests_total{route=\"/v1/jobs\",method=\"POST\",status=\"202\"} 1",
