@@ -36,6 +36,9 @@ target_link_libraries(gaitsynth_engine PUBLIC Eigen3::Eigen NLopt::nlopt Threads
 file(GLOB ENGINE_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/io/*.cpp)
 add_library(gaitsynth_engine_io STATIC ${ENGINE_IO_SOURCES})
 target_link_libraries(gaitsynth_engine_io PUBLIC gaitsynth_engine nlohmann_json::nlohmann_json)
+# URDF import/export (engine/io/urdf.cpp): urdfdom parses, its TinyXML reads <transmission>
+find_package(urdfdom REQUIRED)
+target_link_libraries(gaitsynth_engine_io PRIVATE urdfdom::urdfdom_model)
 
 # --- render: off-screen drawing and image encoding ---------------------------------------------
 file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/render/*.cpp)
