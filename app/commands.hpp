@@ -14,6 +14,7 @@ constexpr int kExitUsage = 2;
 using Action = std::function<int()>;
 
 void register_engine_commands(CLI::App& app, Action& action);   // robot, evaluate, optimize, sweep
+void extend_robot_command(CLI::App* robot, Action& action);     // robot --from-urdf, --urdf
 #ifdef GAITSYNTH_HAS_RENDER
 void register_render_command(CLI::App& app, Action& action);    // render
 #endif

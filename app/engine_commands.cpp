@@ -84,6 +84,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       return kExitOk;
     };
   });
+  extend_robot_command(robot, action);  // URDF in and out (app/urdf_command.cpp)
 
   // evaluate --------------------------------------------------------------------------------------
   struct EvaluateArgs {
