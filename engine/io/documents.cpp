@@ -336,6 +336,9 @@ json trajectory_to_json(const Trajectory& traj, const Robot& robot) {
 std::string trajectory_to_csv(const Trajectory& traj) {
   std::ostringstream out;
   out.precision(10);
+  // a comment line first, the schema version and the units; it holds no comma, so a reader that
+  // does not skip '#' lines sees one stray field there, not shifted columns (docs/api.md)
+  out << kTrajectoryCsvComment << "\n";
   out << "t,support,hip_x,hip_y,hip_vx,hip_vy,hip_ax,hip_ay";
   for (const char* k : kLinkKeys) out << ",angle_" << k;
   for (const char* k : kLinkKeys) out << ",angular_velocity_" << k;

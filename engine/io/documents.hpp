@@ -59,6 +59,12 @@ bool all_satisfied(const GaitEvaluator& evaluator, const Evaluation& evaluation)
 json evaluation_to_json(const GaitEvaluator& evaluator, const Parameters& p, const Evaluation& evaluation);
 
 json trajectory_to_json(const Trajectory& trajectory, const Robot& robot);
+// The first line of the CSV: schema version and units (docs/api.md, "Trajectory CSV").
+inline constexpr const char* kTrajectoryCsvComment =
+    "# gaitsynth.trajectory/1 csv; SI units: t s; positions m; velocities m/s; accelerations m/s^2; "
+    "angles rad; angular velocities and joint rates rad/s; angular accelerations rad/s^2; torques N m; "
+    "reactions N; columns: docs/api.md (Trajectory CSV)";
+// The comment line, the column header, then one row per sample.
 std::string trajectory_to_csv(const Trajectory& trajectory);
 
 json solver_to_json(const SolverOptions& solver);

@@ -423,7 +423,13 @@ TEST_F(TrajectoryDocument, CsvHasAHeaderAndOneLinePerSample) {
   std::string line;
   std::vector<std::string> lines;
   while (std::getline(in, line)) lines.push_back(line);
-  ASSERT_EQ(lines.size(), t.samples.size() + 1);
+  ASSERT_EQ(lines.size(), t.samples.size() + 2);
+  // the comment line: schema version and units, no comma to shift a naive reader's columns
+  EXPECT_THAT(lines[0], ::testing::StartsWith("# gaitsynth.trajectory/1 csv;"));
+  for (const char* unit : {"t s", "positions m", "torques N m", "reactions N", "rad/s"})
+    EXPECT_THAT(lines[0], HasSubstr(unit));
+  EXPECT_EQ(lines[0].find(','), std::string::npos);
+  lines.erase(lines.begin());
   auto columns = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
   const auto header = columns(lines[0]);
   // t, support, 3 vectors, 3×5 link values, 6 points, 4×4 joint values, 2 reactions, 5 q

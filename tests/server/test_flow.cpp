@@ -101,8 +101,9 @@ TEST(ServerFlow, SubmitProgressResultTrajectoryCancelDelete) {
   res = c.Get(("/v1/jobs/" + id + "/trajectory?half_steps=1&dt=0.02&format=csv").c_str());
   ASSERT_EQ(res->status, 200);
   EXPECT_EQ(res->get_header_value("Content-Type"), "text/csv; charset=utf-8");
-  EXPECT_EQ(res->body.rfind("t,support,hip_x,hip_y", 0), 0u);
-  EXPECT_EQ(count_lines(res->body), coarse["samples"].size() + 1);
+  EXPECT_EQ(res->body.rfind("# gaitsynth.trajectory/1 csv;", 0), 0u);  // schema and units, then the header
+  EXPECT_EQ(res->body.find("\nt,support,hip_x,hip_y"), res->body.find('\n'));
+  EXPECT_EQ(count_lines(res->body), coarse["samples"].size() + 2);
   EXPECT_NE(res->get_header_value("ETag"), traj_etag);
 
   // the job document of a finished job is served with an ETag too
