@@ -121,26 +121,32 @@ struct Tree {
   std::map<std::string, Body> bodies;        // keyed by the top link
 };
 
-void walk(Tree& tree, const urdf::LinkConstSharedPtr& link) {
-  for (const urdf::JointSharedPtr& joint : link->child_joints) {
-    const std::string& child = joint->child_link_name;
-    tree.world[child] = compose(tree.world[link->name], frame_of(joint->parent_to_joint_origin_transform));
-    Body& parent_body = tree.bodies[tree.body_of[link->name]];
-    if (joint->type == urdf::Joint::FIXED) {
-      tree.rel[child] = compose(tree.rel[link->name], frame_of(joint->parent_to_joint_origin_transform));
-      tree.body_of[child] = parent_body.top;
-      parent_body.welded.push_back(child);
-    } else {
-      parent_body.movable_children.push_back(joint);
-      tree.rel[child] = Frame{};
-      tree.body_of[child] = child;
-      Body& b = tree.bodies[child];
-      b.top = child;
-      b.welded = {child};
-      b.depth = parent_body.depth + 1;
+// Depth first from the root, without recursion: a 1 MiB file can hold a chain of many thousand links.
+void walk(Tree& tree, const urdf::LinkConstSharedPtr& root) {
+  std::vector<urdf::LinkConstSharedPtr> stack = {root};
+  while (!stack.empty()) {
+    const urdf::LinkConstSharedPtr link = stack.back();
+    stack.pop_back();
+    for (const urdf::JointSharedPtr& joint : link->child_joints) {
+      const std::string& child = joint->child_link_name;
+      tree.world[child] = compose(tree.world[link->name], frame_of(joint->parent_to_joint_origin_transform));
+      Body& parent_body = tree.bodies[tree.body_of[link->name]];
+      if (joint->type == urdf::Joint::FIXED) {
+        tree.rel[child] = compose(tree.rel[link->name], frame_of(joint->parent_to_joint_origin_transform));
+        tree.body_of[child] = parent_body.top;
+        parent_body.welded.push_back(child);
+      } else {
+        parent_body.movable_children.push_back(joint);
+        tree.rel[child] = Frame{};
+        tree.body_of[child] = child;
+        Body& b = tree.bodies[child];
+        b.top = child;
+        b.welded = {child};
+        b.depth = parent_body.depth + 1;
+      }
+      urdf::LinkConstSharedPtr child_link = tree.model->getLink(child);
+      if (child_link) stack.push_back(child_link);
     }
-    urdf::LinkConstSharedPtr child_link = tree.model->getLink(child);
-    if (child_link) walk(tree, child_link);
   }
 }
 

@@ -452,6 +452,35 @@ TEST(UrdfRefusal, NotAUrdf) {
   expect_refused(std::string(kMaxUrdfBytes + 1, ' '), "", {"bytes"});
 }
 
+// Bad input is a UrdfError, never a crash: the exported RABBIT cut short at 300 places, and a
+// walker with a chain of 9000 welded links under its torso.
+TEST(UrdfRefusal, TruncatedFilesAndLongChains) {
+  const std::string xml = export_urdf(rabbit(), default_limits());
+  int refused = 0;
+  for (int i = 1; i <= 300; ++i) {
+    const std::string cut = xml.substr(0, xml.size() * i / 301);
+    try {
+      import_urdf(cut);
+    } catch (const UrdfError&) {
+      ++refused;
+    }
+  }
+  EXPECT_EQ(refused, 300);
+  std::string chain;
+  std::string parent = "torso";
+  for (int i = 0; i < 9000; ++i) {
+    const std::string name = "c" + std::to_string(i);
+    chain += "<link name=\"" + name + "\"/><joint name=\"w" + std::to_string(i) + "\" type=\"fixed\"><parent link=\"" +
+             parent + "\"/><child link=\"" + name + "\"/></joint>";
+    parent = name;
+  }
+  std::string long_chain = xml;
+  long_chain.insert(long_chain.rfind("</robot>"), chain);
+  ASSERT_LT(long_chain.size(), kMaxUrdfBytes);
+  const UrdfImport u = import_urdf(long_chain);
+  EXPECT_EQ(u.robot.torso.mass, rabbit().torso.mass);
+}
+
 TEST(UrdfRefusal, PrismaticKnee) {
   Shape s;
   std::string xml = write_urdf(s);
