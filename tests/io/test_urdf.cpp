@@ -288,6 +288,9 @@ INSTANTIATE_TEST_SUITE_P(
                      s.beta_femur = -kPi / 2;
                    },
                    0.625},
+        // a walker pitched by 0.3 rad in its root frame: the axis is (0, cos 0.3, sin 0.3)
+        NamedShape{"oblique_axis",
+                   [](Shape& s) { s.G = Eigen::AngleAxisd(0.3, Vec3::UnitX()).toRotationMatrix(); }, 0.625},
         NamedShape{"axes_of_both_signs", [](Shape& s) { s.axis_sign = {1, -1, -1, 1}; }, 0.625},
         NamedShape{"hips_offset_from_the_torso_frame",
                    [](Shape& s) {
