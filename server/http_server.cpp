@@ -20,6 +20,7 @@
 #include "server/requests.hpp"
 #include "server/routes.hpp"
 #include "server/static_files.hpp"
+#include "server/urdf_routes.hpp"
 
 namespace gaitsynth::server {
 
@@ -316,6 +317,8 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
       if (!jobs.get(id)) throw not_found("there is no job " + id);
       return event_streams.open(id, res);
     }
+    case RouteId::kImportRobot: return send_json(res, 200, import_robot(req.get_header_value("Content-Type"), req.body));
+    case RouteId::kRobotUrdf: return send_body(req, res, rabbit_urdf(), kDocumentCacheControl);
     default: break;
   }
 
@@ -325,6 +328,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
   std::shared_ptr<const CachedBody> body;
   switch (route.id) {
     case RouteId::kResult: body = artifacts.result(require_job(id)); break;
+    case RouteId::kJobUrdf: body = job_urdf(require_job(id), limits); break;
     case RouteId::kTrajectory: {
       const TrajectoryQuery query = parse_trajectory_query(req.params, limits);
       body = artifacts.trajectory(require_job(id), query);

@@ -65,6 +65,21 @@ json schemas(const ServerConfig& config) {
                    {"leg_reach_margin", {{"type", "number"}}},
                    {"min_alpha_rate", {{"type", "number"}}}}},
                  {"additionalProperties", false}};
+  s["RobotImport"] = {
+      {"type", "object"},
+      {"description", "POST /v1/robots/import (docs/urdf.md): the robot, the limits the URDF gives, and what was "
+                      "read, assumed and ignored"},
+      {"required", {"robot", "report"}},
+      {"properties",
+       {{"robot", ref("Robot")},
+        {"limits", ref("Limits")},
+        {"report",
+         {{"type", "object"},
+          {"properties",
+           {{"read", {{"type", "array"}, {"items", {{"type", "string"}}}}},
+            {"assumed", {{"type", "array"}, {"items", {{"type", "string"}}}}},
+            {"ignored", {{"type", "array"}, {"items", {{"type", "string"}}}}}}}}}}},
+      {"additionalProperties", false}};
   s["SolverOptions"] = {
       {"type", "object"},
       {"properties",
@@ -204,6 +219,10 @@ json openapi_document(const ServerConfig& config) {
     if (!params.empty()) op["parameters"] = params;
     if (*r.request_schema)
       op["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", ref(r.request_schema)}}}}}};
+    if (r.id == RouteId::kImportRobot) {
+      const json urdf = {{"schema", {{"type", "string"}, {"description", "a URDF (docs/urdf.md), at most 1 MiB"}}}};
+      op["requestBody"] = {{"required", true}, {"content", {{"application/xml", urdf}, {"text/xml", urdf}}}};
+    }
     json responses = json::object();
     std::vector<int> statuses = r.statuses;
     statuses.push_back(405);

@@ -70,6 +70,17 @@ const std::vector<Route>& routes() {
        "getJobPlot",
        "A plot of the paper: torque-velocity, normal-forces, joints, alpha; criterion-speed for sweeps", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
+      // URDF in and out (docs/urdf.md); the import's body is XML, so it has no JSON request schema
+      {RouteId::kImportRobot, "POST", "/v1/robots/import", R"(/v1/robots/import)", "importRobot",
+       "Read a URDF (application/xml or text/xml) into a robot document, the limits it gives and a report of what "
+       "was read, assumed and ignored; 422 names the link or joint of a URDF the model cannot hold",
+       true, "application/json", "RobotImport", "", {200, 400, 401, 411, 413, 415, 422}, {}},
+      {RouteId::kRobotUrdf, "GET", "/v1/robots/rabbit/model.urdf", R"(/v1/robots/rabbit/model\.urdf)",
+       "getRobotRabbitUrdf", "The default robot and limits as a URDF", true, "application/xml", "", "",
+       {200, 304, 401}, {}},
+      {RouteId::kJobUrdf, "GET", "/v1/jobs/{id}/model.urdf", R"(/v1/jobs/([^/]+)/model\.urdf)", "getJobUrdf",
+       "The robot and limits a job was submitted with, as a URDF", true, "application/xml", "", "",
+       {200, 304, 401, 404}, {}},
   };
   return table;
 }

@@ -4,6 +4,7 @@
 // answers with a status the document lists for it.
 #include <regex>
 
+#include "engine/io/urdf.hpp"
 #include "server/routes.hpp"
 #include "tests/server/server_process.hpp"
 
@@ -146,6 +147,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
     if (r.id == RouteId::kCreateJob) check(r, post_json(c, path, quick_job()));
     else if (r.id == RouteId::kCreateSweep) check(r, post_json(c, path, {{"speeds", {0.3}}, {"solver", {{"time_limit_s", 0.1}}}}));
     else if (r.id == RouteId::kCancelJob) check(r, c.Post(path.c_str()));
+    else if (r.id == RouteId::kImportRobot) check(r, c.Post(path.c_str(), io::export_urdf(rabbit(), default_limits()), "application/xml"));
     else if (r.id == RouteId::kEvents) {
       httplib::Client sc = server_->client();
       check(r, sc.Get(("/v1/jobs/" + job + "/events").c_str()));  // a finished job: one event, then the end
