@@ -102,15 +102,32 @@ void BM_OptimizeWarm(benchmark::State& state) {
 BENCHMARK(BM_OptimizeWarm)->Unit(benchmark::kMillisecond)->Iterations(5);
 
 void BM_Sweep(benchmark::State& state) {
-  std::vector<double> speeds;
-  for (int i = 0; i < 15; ++i) speeds.push_back(0.1 + 0.05 * i);  // 0.1 … 0.8 m/s
+  const std::vector<double> speeds = speed_grid(0.1, 0.8, 0.05);
+  int feasible = 0, optimal = 0;
+  for (auto _ : state) {
+    feasible = optimal = 0;
+    for (const OptimizeResult& r : sweep(request_at(0.3), speeds)) {
+      feasible += r.feasible;
+      optimal += r.status == OptimizeStatus::kOptimal;
+    }
+  }
+  state.counters["feasible_points"] = feasible;
+  state.counters["optimal_points"] = optimal;
+}
+BENCHMARK(BM_Sweep)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The same sweep of 9 speeds (0.2 … 0.6 m/s) in one chain and in two chains on two threads, wall
+// time (the goal: two threads at most 0.6 of one).
+void BM_SweepThreads(benchmark::State& state) {
+  const std::vector<double> speeds = speed_grid(0.2, 0.6, 0.05);
   int feasible = 0;
   for (auto _ : state) {
     feasible = 0;
-    for (const OptimizeResult& r : sweep(request_at(0.3), speeds)) feasible += r.feasible;
+    for (const OptimizeResult& r : sweep(request_at(0.3), speeds, {}, nullptr, static_cast<int>(state.range(0))))
+      feasible += r.feasible;
   }
   state.counters["feasible_points"] = feasible;
 }
-BENCHMARK(BM_Sweep)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_SweepThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 }  // namespace

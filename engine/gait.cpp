@@ -334,9 +334,9 @@ GaitEvaluator::GaitEvaluator(const Robot& robot, const Limits& limits, const Eva
     throw std::invalid_argument("ss_intervals must be even (the intermediate configuration is a node)");
   if (limits.torque_template.empty()) throw std::invalid_argument("limits.torque_template is empty");
   const int nss = ss_rule_.nodes(), nds = ds_rule_.nodes();
-#define GAITSYNTH_GROUP_ROW(id, name, level, required, kind, constant, per_ss, per_ds)               \
+#define GAITSYNTH_GROUP_ROW(id, name, level, required, kind, constant, per_ss, per_ds, slack)        \
   layout_.groups.push_back({name, level, required, ConstraintKind::kind, layout_.rows,             \
-                            (constant) + (per_ss) * nss + (per_ds) * nds});                        \
+                            (constant) + (per_ss) * nss + (per_ds) * nds, slack});                 \
   layout_.rows += layout_.groups.back().rows;
   GAITSYNTH_CONSTRAINT_GROUPS(GAITSYNTH_GROUP_ROW)
 #undef GAITSYNTH_GROUP_ROW
@@ -354,18 +354,20 @@ Evaluation GaitEvaluator::make_evaluation() const {
 }
 
 namespace {
-bool defining_levels_hold(const ConstraintLayout& layout, const Eigen::VectorXd& g) {
+void classify(const ConstraintLayout& layout, Evaluation& e) {
+  e.defined = e.computable = true;
   for (const ConstraintGroup& group : layout.groups) {
     if (!group.required_for_evaluation) continue;
-    if (g.segment(group.first_row, group.rows).maxCoeff() > 0) return false;
+    const double worst = e.g.segment(group.first_row, group.rows).maxCoeff();
+    if (!(worst <= 0)) e.defined = false;
+    if (!(worst <= group.computable_slack)) e.computable = false;
   }
-  return true;
 }
 }  // namespace
 
 void GaitEvaluator::evaluate(const Parameters& p, Evaluation& out) const {
   Work<double>{*this, out.scratch->values, out}.run(p);
-  out.defined = defining_levels_hold(layout_, out.g);
+  classify(layout_, out);
 }
 
 void GaitEvaluator::evaluate_with_gradient(const Parameters& p, Evaluation& out) const {
@@ -375,7 +377,7 @@ void GaitEvaluator::evaluate_with_gradient(const Parameters& p, Evaluation& out)
     pd[i].derivatives() = Eigen::Matrix<double, kParameterCount, 1>::Unit(i);
   }
   Work<AD>{*this, out.scratch->duals, out}.run(pd);
-  out.defined = defining_levels_hold(layout_, out.g);
+  classify(layout_, out);
 }
 
 double GaitEvaluator::group_value(const ConstraintGroup& group, const Eigen::VectorXd& g) const {

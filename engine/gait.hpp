@@ -57,6 +57,7 @@ struct ConstraintGroup {
   ConstraintKind kind = ConstraintKind::kInequality;
   int first_row = 0;
   int rows = 0;
+  double computable_slack = 0;  // see GAITSYNTH_CONSTRAINT_GROUPS
 };
 
 struct ConstraintLayout {
@@ -70,6 +71,9 @@ struct Evaluation {
   double criterion = 0;  // C_Γ of (24), N² m s
   double ss_duration = 0, ds_duration = 0;
   bool defined = false;  // every required_for_evaluation row ≤ 0: the half step can be computed
+  // Every required row within its group's computable slack: the values and gradients are the
+  // true, smooth functions (no safeguard reached), though a level 0–4 limit may be exceeded.
+  bool computable = false;
   Eigen::VectorXd g;     // constraint rows (inequalities ≤ 0, equalities = 0), per the layout
   // Filled by evaluate_with_gradient only.
   Eigen::Matrix<double, 1, kParameterCount> criterion_gradient;
@@ -80,40 +84,43 @@ struct Evaluation {
 
 // Every constraint group once, in the order of its rows in g: enumerator, document name, level (the
 // importance order of docs/method.md, "Constraint levels"), whether it must hold for the half step to
-// be computable, kind, and its rows = constant + per_ss·(SS nodes) + per_ds·(DS nodes). The Group
-// enum and the layout are both generated from this list, so their orders cannot disagree.
+// be computable, kind, its rows = constant + per_ss·(SS nodes) + per_ds·(DS nodes), and for the
+// groups that must hold, how far (scaled) a row may exceed 0 with the step still computed by its own
+// equations, no safeguard reached (the limits carry margins of their own: f ≥ 5 % of M L², α̇ ≤
+// −min_alpha_rate, reach below (1 − margin) L…). The Group enum and the layout are both generated
+// from this list, so their orders cannot disagree.
 // Joint stops are level 2 by importance but do not make the step incomputable.
 #define GAITSYNTH_CONSTRAINT_GROUPS(X)                                                         \
-  X(kReachConfigurations, "reach.configurations", 0, true, kInequality, 3, 0, 0)               \
-  X(kAlphaOrder, "alpha_order", 0, true, kInequality, 2, 0, 0)                                 \
-  X(kDsDuration, "double_support_duration", 0, true, kInequality, 1, 0, 0)                     \
-  X(kReachDoubleSupport, "reach.double_support", 1, true, kInequality, 0, 0, 1)                \
-  X(kStopsSsDelta1, "joint_stop.single_support.delta1", 2, false, kInequality, 0, 2, 0)        \
-  X(kStopsSsDelta2, "joint_stop.single_support.delta2", 2, false, kInequality, 0, 2, 0)        \
-  X(kStopsSsSwingHip, "joint_stop.single_support.delta2_minus_delta3", 2, false, kInequality, 0, 2, 0) \
-  X(kStopsSsDelta4, "joint_stop.single_support.delta4", 2, false, kInequality, 0, 2, 0)        \
-  X(kStopsDsDelta1, "joint_stop.double_support.delta1", 2, false, kInequality, 0, 0, 2)        \
-  X(kStopsDsDelta2, "joint_stop.double_support.delta2", 2, false, kInequality, 0, 0, 2)        \
-  X(kStopsDsSwingHip, "joint_stop.double_support.delta2_minus_delta3", 2, false, kInequality, 0, 0, 2) \
-  X(kStopsDsDelta4, "joint_stop.double_support.delta4", 2, false, kInequality, 0, 0, 2)        \
-  X(kMonotonicDs, "monotonic.double_support", 3, true, kInequality, 0, 0, 1)                   \
-  X(kFPositiveSs, "f_positive.single_support", 4, true, kInequality, 0, 1, 0)                  \
-  X(kMonotonicSs, "monotonic.single_support", 4, true, kInequality, 0, 1, 0)                   \
-  X(kTorqueLeg1Knee, "torque_template.leg1_knee", 5, false, kInequality, 0, 2, 2)              \
-  X(kTorqueLeg1Hip, "torque_template.leg1_hip", 5, false, kInequality, 0, 2, 2)                \
-  X(kTorqueLeg2Hip, "torque_template.leg2_hip", 5, false, kInequality, 0, 2, 2)                \
-  X(kTorqueLeg2Knee, "torque_template.leg2_knee", 5, false, kInequality, 0, 2, 2)              \
-  X(kRateLeg1Knee, "joint_rate.leg1_knee", 5, false, kInequality, 0, 2, 2)                     \
-  X(kRateLeg1Hip, "joint_rate.leg1_hip", 5, false, kInequality, 0, 2, 2)                       \
-  X(kRateLeg2Hip, "joint_rate.leg2_hip", 5, false, kInequality, 0, 2, 2)                       \
-  X(kRateLeg2Knee, "joint_rate.leg2_knee", 5, false, kInequality, 0, 2, 2)                     \
-  X(kNormalForceSs, "normal_force.single_support", 5, false, kInequality, 0, 1, 0)             \
-  X(kNormalForceDs, "normal_force.double_support", 5, false, kInequality, 0, 0, 2)             \
-  X(kFrictionConeSs, "friction_cone.single_support", 5, false, kInequality, 0, 2, 0)           \
-  X(kFrictionConeDs, "friction_cone.double_support", 5, false, kInequality, 0, 0, 4)           \
-  X(kSwingClearance, "swing_clearance", 5, false, kInequality, -2, 1, 0)                       \
-  X(kSpeed, "speed", 5, false, kEquality, 1, 0, 0)                                             \
-  X(kSsEndVelocity, "ss_end_velocity", 5, false, kEquality, 1, 0, 0)
+  X(kReachConfigurations, "reach.configurations", 0, true, kInequality, 3, 0, 0, 1e-3)               \
+  X(kAlphaOrder, "alpha_order", 0, true, kInequality, 2, 0, 0, 5e-3)                                 \
+  X(kDsDuration, "double_support_duration", 0, true, kInequality, 1, 0, 0, 5e-3)                     \
+  X(kReachDoubleSupport, "reach.double_support", 1, true, kInequality, 0, 0, 1, 1e-3)                \
+  X(kStopsSsDelta1, "joint_stop.single_support.delta1", 2, false, kInequality, 0, 2, 0, 0)        \
+  X(kStopsSsDelta2, "joint_stop.single_support.delta2", 2, false, kInequality, 0, 2, 0, 0)        \
+  X(kStopsSsSwingHip, "joint_stop.single_support.delta2_minus_delta3", 2, false, kInequality, 0, 2, 0, 0) \
+  X(kStopsSsDelta4, "joint_stop.single_support.delta4", 2, false, kInequality, 0, 2, 0, 0)        \
+  X(kStopsDsDelta1, "joint_stop.double_support.delta1", 2, false, kInequality, 0, 0, 2, 0)        \
+  X(kStopsDsDelta2, "joint_stop.double_support.delta2", 2, false, kInequality, 0, 0, 2, 0)        \
+  X(kStopsDsSwingHip, "joint_stop.double_support.delta2_minus_delta3", 2, false, kInequality, 0, 0, 2, 0) \
+  X(kStopsDsDelta4, "joint_stop.double_support.delta4", 2, false, kInequality, 0, 0, 2, 0)        \
+  X(kMonotonicDs, "monotonic.double_support", 3, true, kInequality, 0, 0, 1, 1e-2)                   \
+  X(kFPositiveSs, "f_positive.single_support", 4, true, kInequality, 0, 1, 0, 3e-2)                  \
+  X(kMonotonicSs, "monotonic.single_support", 4, true, kInequality, 0, 1, 0, 5e-7)                   \
+  X(kTorqueLeg1Knee, "torque_template.leg1_knee", 5, false, kInequality, 0, 2, 2, 0)              \
+  X(kTorqueLeg1Hip, "torque_template.leg1_hip", 5, false, kInequality, 0, 2, 2, 0)                \
+  X(kTorqueLeg2Hip, "torque_template.leg2_hip", 5, false, kInequality, 0, 2, 2, 0)                \
+  X(kTorqueLeg2Knee, "torque_template.leg2_knee", 5, false, kInequality, 0, 2, 2, 0)              \
+  X(kRateLeg1Knee, "joint_rate.leg1_knee", 5, false, kInequality, 0, 2, 2, 0)                     \
+  X(kRateLeg1Hip, "joint_rate.leg1_hip", 5, false, kInequality, 0, 2, 2, 0)                       \
+  X(kRateLeg2Hip, "joint_rate.leg2_hip", 5, false, kInequality, 0, 2, 2, 0)                       \
+  X(kRateLeg2Knee, "joint_rate.leg2_knee", 5, false, kInequality, 0, 2, 2, 0)                     \
+  X(kNormalForceSs, "normal_force.single_support", 5, false, kInequality, 0, 1, 0, 0)             \
+  X(kNormalForceDs, "normal_force.double_support", 5, false, kInequality, 0, 0, 2, 0)             \
+  X(kFrictionConeSs, "friction_cone.single_support", 5, false, kInequality, 0, 2, 0, 0)           \
+  X(kFrictionConeDs, "friction_cone.double_support", 5, false, kInequality, 0, 0, 4, 0)           \
+  X(kSwingClearance, "swing_clearance", 5, false, kInequality, -2, 1, 0, 0)                       \
+  X(kSpeed, "speed", 5, false, kEquality, 1, 0, 0, 0)                                             \
+  X(kSsEndVelocity, "ss_end_velocity", 5, false, kEquality, 1, 0, 0, 0)
 
 class GaitEvaluator {
  public:

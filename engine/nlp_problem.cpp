@@ -98,8 +98,11 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
   std::copy(x, x + kParameterCount, x_cached_.begin());
   const Parameters p = to_p(x);
   ev_.evaluate_with_gradient(p, e_);
-  if (mode_ == Mode::kFull && !e_.defined) project(p);
-  if (mode_ == Mode::kFull && e_.defined) last_defined_ = p, have_defined_ = true;
+  // Near the edge of the computable region (the optimum of slow gaits lies on f > 0 and α̇ < 0 in
+  // SS) the true functions are used a little beyond the limits: projecting there would hand SLSQP
+  // a kinked, first-order model at every step across the edge, and it creeps.
+  if (mode_ == Mode::kFull && !e_.computable) project(p);
+  if (mode_ == Mode::kFull && e_.computable) last_defined_ = p, have_defined_ = true;
   have_ = true;
   ++evaluations_;
   if (kDebugEvaluations) {
@@ -200,7 +203,7 @@ void NlpProblem::project(const Parameters& p0) {
   Parameters pm = inner.to_p(x.data());
   Evaluation em = ev_.make_evaluation();
   ev_.evaluate_with_gradient(pm, em);
-  if (!em.defined) {
+  if (!em.computable) {
     pm = last_defined_;
     ev_.evaluate_with_gradient(pm, em);
   }

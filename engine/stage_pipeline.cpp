@@ -66,8 +66,8 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
   if (full) {
     Evaluation e0 = ev.make_evaluation();
     ev.evaluate_with_gradient(start_p, e0);
-    start_defined = e0.defined;
-    if (e0.defined) {
+    start_defined = e0.computable;
+    if (e0.computable) {
       const Parameters scale = search_scale(start_p);
       double slope = 0;
       for (int i = 0; i < kParameterCount; ++i) slope = std::max(slope, std::abs(e0.criterion_gradient[i] * scale[i]));

@@ -365,7 +365,9 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
       const OptimizeResult r = optimize(request.request, progress, &job->token);
       doc = io::result_to_json(request.request, r);
     } else {
-      const std::vector<OptimizeResult> results = sweep(request.request, request.speeds, progress, &job->token);
+      // one chain of warm-started speeds per worker that is free now (this one included)
+      const int chains = std::max(1, config_.workers - busy_workers() + 1);
+      const std::vector<OptimizeResult> results = sweep(request.request, request.speeds, progress, &job->token, chains);
       std::vector<json> points;
       for (std::size_t i = 0; i < results.size() && i < request.speeds.size(); ++i) {
         OptimizeRequest at = request.request;
