@@ -68,3 +68,30 @@ TEST(Sweep, BadSpeedIsRejectedBeforeAnyWork) {
 
 }  // namespace
 }  // namespace gaitsynth
+
+namespace gaitsynth {
+namespace {
+
+// Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
+// evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep measured at
+// most 559 per point from 0.15 m/s up, 2244 at 0.1 m/s, whose optimum presses f > 0 and α̇ < 0).
+void expect_every_speed_optimal_within_budget(bool coulomb) {
+  OptimizeRequest base;
+  base.robot = rabbit();
+  base.limits = default_limits();
+  base.coulomb_friction = coulomb;
+  const std::vector<double> speeds = speed_grid(0.1, 0.8, 0.05);
+  const std::vector<OptimizeResult> s = sweep(base, speeds, {}, nullptr, 2);
+  ASSERT_EQ(s.size(), speeds.size());
+  for (size_t i = 0; i < s.size(); ++i) {
+    const long budget = speeds[i] < 0.125 ? 3500 : 900;
+    EXPECT_EQ(s[i].status, OptimizeStatus::kOptimal) << speeds[i] << ": " << io::status_name(s[i].status);
+    EXPECT_LE(s[i].evaluations, budget) << speeds[i];
+  }
+}
+
+TEST(SweepBudget, EverySpeedOptimalWithCoulombFriction) { expect_every_speed_optimal_within_budget(true); }
+TEST(SweepBudget, EverySpeedOptimalWithoutCoulombFriction) { expect_every_speed_optimal_within_budget(false); }
+
+}  // namespace
+}  // namespace gaitsynth
