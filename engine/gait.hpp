@@ -83,7 +83,7 @@ struct Evaluation {
 };
 
 // Every constraint group once, in the order of its rows in g: enumerator, document name, level (the
-// importance order of docs/method.md, "Constraint levels"), whether it must hold for the half step to
+// importance order of docs/method.md §9), whether it must hold for the half step to
 // be computable, kind, its rows = constant + per_ss·(SS nodes) + per_ds·(DS nodes), and for the
 // groups that must hold, how far (scaled) a row may exceed 0 with the step still computed by its own
 // equations, no safeguard reached (the limits carry margins of their own: f ≥ 5 % of M L², α̇ ≤

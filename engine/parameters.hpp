@@ -1,4 +1,4 @@
-// The 18 parameters of the gait family (docs/method.md, "The gait family"), described once: the name
+// The 18 parameters of the gait family (docs/method.md §8), described once: the name
 // used in documents, the unit, the typical size (the optimizer's scaling, random starts and the
 // tests' finite-difference steps) and the box the optimizer searches in. Indexed by ParameterIndex.
 #pragma once

@@ -1,4 +1,4 @@
-// The stages of one optimization from one starting point (docs/method.md, "The optimizer"):
+// The stages of one optimization from one starting point (docs/method.md §12):
 // levels 0–4 one after another (the paper's Fig. 3), the full problem over the friction-smoothing
 // continuation, then verification on the dense exact grid with its fallbacks.
 #pragma once
