@@ -188,6 +188,38 @@ Chart alpha_chart(const GaitScene& scene) {
   return chart;
 }
 
+Chart torque_time_chart(const GaitScene& scene, const GaitLimits& limits) {
+  Chart chart;
+  chart.title = "Motor torques over time" + speed_suffix(scene);
+  chart.x_title = "time t (s)";
+  chart.y_title = "motor torque Γ (N·m)";
+  add_phases(chart, scene);
+  // the same colours and dashes as the torque-velocity plot: leg a blue, leg b orange, knees dashed
+  const char* labels[4] = {"a hip", "a knee", "b hip", "b knee"};
+  for (std::size_t m = 0; m < 4; ++m) {
+    ChartSeries s = time_series(scene, labels[m], style::leg_colour(m < 2 ? kLegA : kLegB),
+                                [m](const GaitSample& x) { return x.motor_torques[m]; });
+    if (m % 2 == 1) s.dash = {7, 4};
+    chart.series.push_back(std::move(s));
+  }
+  double peak = 0;
+  for (const auto& p : limits.torque_template) peak = std::max(peak, p[1]);
+  for (const double sign : {1.0, -1.0}) {
+    ChartLine line;
+    line.value = sign * peak;
+    if (sign > 0) {
+      char label[64];
+      std::snprintf(label, sizeof label, "template peak ±%g N·m", peak);
+      line.label = label;
+    }
+    line.colour = style::kTemplateLine;
+    line.dash = {7, 4};
+    line.radius = 0.9;
+    chart.lines.push_back(line);
+  }
+  return chart;
+}
+
 Chart criterion_speed_chart(const std::vector<SweepSeries>& sweeps) {
   Chart chart;
   chart.title = "Criterion C_Γ versus speed";

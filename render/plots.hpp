@@ -18,6 +18,9 @@ Chart normal_forces_chart(const GaitScene& scene, const GaitLimits& limits);
 Chart joints_chart(const GaitScene& scene);
 // Fig. 7: α versus time.
 Chart alpha_chart(const GaitScene& scene);
+// Each motor's torque over time (the criterion C_Γ integrates its square), broken at the phase
+// boundaries where it jumps, with the template's largest torque ±Γmax as reference lines.
+Chart torque_time_chart(const GaitScene& scene, const GaitLimits& limits);
 // Fig. 8: C_Γ versus speed, one series per sweep (with and without Coulomb friction).
 Chart criterion_speed_chart(const std::vector<SweepSeries>& sweeps);
 

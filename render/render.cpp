@@ -239,7 +239,8 @@ std::vector<std::uint8_t> render_gif(const nlohmann::json& trajectory, const Ren
 // --- plots -------------------------------------------------------------------------------------------
 
 const std::vector<std::string>& plot_names() {
-  static const std::vector<std::string> names{"torque-velocity", "normal-forces", "joints", "alpha", "criterion-speed"};
+  static const std::vector<std::string> names{"torque-velocity", "normal-forces", "joints", "alpha", "torque-time",
+                                              "criterion-speed"};
   return names;
 }
 
@@ -261,6 +262,7 @@ Chart make_chart(std::string_view name, const nlohmann::json& document, const Re
   if (name == "torque-velocity") return torque_velocity_chart(scene, options.limits);
   if (name == "normal-forces") return normal_forces_chart(scene, options.limits);
   if (name == "joints") return joints_chart(scene);
+  if (name == "torque-time") return torque_time_chart(scene, options.limits);
   return alpha_chart(scene);
 }
 

@@ -115,7 +115,7 @@ std::vector<std::uint8_t> render_gif(const nlohmann::json& trajectory, const Ren
 std::vector<std::uint8_t> render_gif(const GaitScene& scene, const RenderOptions& options = {});
 
 // --- plots (the paper's figures 4-8) ---------------------------------------------------------
-// "torque-velocity", "normal-forces", "joints", "alpha" take a trajectory document;
+// "torque-velocity", "normal-forces", "joints", "alpha", "torque-time" take a trajectory document;
 // "criterion-speed" takes a sweep document or a JSON array of one or two of them (with and
 // without Coulomb friction).
 const std::vector<std::string>& plot_names();

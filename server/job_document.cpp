@@ -17,7 +17,7 @@ json time_or_null(TimestampMs t) { return t > 0 ? json(rfc3339(t)) : json(nullpt
 }  // namespace
 
 const std::vector<std::string>& plot_names_for(JobKind kind) {
-  static const std::vector<std::string> gait = {"torque-velocity", "normal-forces", "joints", "alpha"};
+  static const std::vector<std::string> gait = {"torque-velocity", "normal-forces", "joints", "alpha", "torque-time"};
   static const std::vector<std::string> sweep = {"criterion-speed"};
   return kind == JobKind::kSweep ? sweep : gait;
 }

@@ -155,7 +155,7 @@ json path_parameters(const std::string& path) {
                       {"schema", {{"type", "integer"}, {"minimum", 0}}}});
   if (path.find("{name}") != std::string::npos)
     params.push_back({{"name", "name"}, {"in", "path"}, {"required", true},
-                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "criterion-speed"}}}}});
+                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "torque-time", "criterion-speed"}}}}});
   return params;
 }
 

@@ -68,7 +68,7 @@ const std::vector<Route>& routes() {
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kPlot, "GET", "/v1/jobs/{id}/plots/{name}.png", R"(/v1/jobs/([^/]+)/plots/([^/]+)\.png)",
        "getJobPlot",
-       "A plot of the paper: torque-velocity, normal-forces, joints, alpha; criterion-speed for sweeps", true,
+       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
   };
   return table;

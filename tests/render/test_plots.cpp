@@ -26,7 +26,8 @@ int floor_px(double v) { return static_cast<int>(std::floor(v)); }
 
 TEST(Plots, ListsThePapersFigures) {
   EXPECT_THAT(plot_names(),
-              ::testing::ElementsAre("torque-velocity", "normal-forces", "joints", "alpha", "criterion-speed"));
+              ::testing::ElementsAre("torque-velocity", "normal-forces", "joints", "alpha", "torque-time",
+                                     "criterion-speed"));
   EXPECT_TRUE(plot_takes_sweep("criterion-speed"));
   EXPECT_FALSE(plot_takes_sweep("alpha"));
   try {
@@ -160,6 +161,44 @@ TEST(Plots, TimePlotsFollowTheData) {
   for (int y = floor_px(axes.top) + 2; y < floor_px(axes.bottom) - 1; ++y)
     dashes += is(image, floor_px(boundary.x), y, style::kPhaseLine, 30);
   EXPECT_GT(dashes, 20);
+}
+
+TEST(Plots, TorqueTimeCurvesPassThroughTheirSamples) {
+  const RenderOptions options;
+  const auto traj = synthetic_trajectory();
+  const GaitScene scene = gait_scene_from_json(traj);
+  const PlotAxes axes = plot_axes("torque-time", traj, options);
+  const Image image = render_plot("torque-time", traj, options);
+  // the axes hold every torque and the template's peak ±140 N·m
+  EXPECT_LT(axes.y_min, -140.0);
+  EXPECT_GT(axes.y_max, 140.0);
+  EXPECT_LE(axes.x_min, scene.samples.front().t);
+  EXPECT_GE(axes.x_max, scene.samples.back().t);
+  // each motor's torque at instants inside each phase lands on a pixel of its leg's colour
+  for (std::size_t m = 0; m < 4; ++m) {
+    SCOPED_TRACE("motor " + std::to_string(m));
+    const Rgba colour = style::leg_colour(m < 2 ? kLegA : kLegB);
+    int hits = 0, tried = 0;
+    for (const GaitPhase& p : scene.phases)
+      for (std::size_t k = p.first + 3; k + 3 <= p.last; k += 11, ++tried) {
+        const Vec2 q = axes.to_pixel({scene.samples[k].t, scene.samples[k].motor_torques[m]});
+        bool hit = false;
+        for (int dx = -1; dx <= 1 && !hit; ++dx)
+          for (int dy = -1; dy <= 1 && !hit; ++dy) hit = is(image, floor_px(q.x) + dx, floor_px(q.y) + dy, colour, 40);
+        hits += hit;
+      }
+    EXPECT_GT(tried, 10);
+    // knees are dashed: a sample may fall in a gap of the dash
+    EXPECT_GE(hits, m % 2 == 0 ? tried - 1 : tried / 2);
+  }
+  // the template's peak torque, dashed across the axes at +140 and −140 N·m
+  for (const double peak : {140.0, -140.0}) {
+    const int row = floor_px(axes.to_pixel({0, peak}).y);
+    int on = 0, total = 0;
+    for (int x = floor_px(axes.left) + 2; x < floor_px(axes.right) - 1; ++x, ++total)
+      on += is(image, x, row, style::kTemplateLine, 40);
+    EXPECT_GT(on, total / 3) << peak;
+  }
 }
 
 TEST(Plots, CriterionSpeedMarksEveryFeasiblePoint) {
