@@ -275,7 +275,7 @@ Chart make_chart(std::string_view name, const nlohmann::json& document, const Re
   if (name == "torque-velocity") return torque_velocity_chart(scene, drawn_limits(scene, options, name));
   if (name == "normal-forces") return normal_forces_chart(scene, drawn_limits(scene, options, name));
   if (name == "joints") return joints_chart(scene);
-  if (name == "torque-time") return torque_time_chart(scene, options.limits);
+  if (name == "torque-time") return torque_time_chart(scene, drawn_limits(scene, options, name));
   return alpha_chart(scene);
 }
 
