@@ -299,6 +299,7 @@ void JobManager::on_progress(ActiveJob& job, const Progress& p) {
     std::lock_guard lock(mutex_);
     job.progress = p;
     job.has_progress = true;
+    job.convergence.add(p);
     if (now - job.last_notify >= kNotifyInterval) {
       job.last_notify = now;
       ++job.version;
@@ -326,6 +327,7 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     job->record.started_at = now_ms();
     job->record.attempts += 1;  // `error` keeps a re-queue note until the job ends
     job->record.progress = nullptr;
+    job->convergence = ConvergenceHistory();
     job->started = Clock::now();
     job->deadline = job->started + std::chrono::hours(24 * 365);  // set once the request is read
     job->last_notify = job->last_persist = job->started;
@@ -400,6 +402,7 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     stop = job->stop;
     limit_s = std::chrono::duration<double>(job->deadline - job->started).count() - config_.job_deadline_margin_s;
     record = snapshot_locked(*job);
+    if (summary.is_object()) summary["convergence"] = job->convergence.to_json();
   }
   const double elapsed = seconds_since(job->started);
   switch (stop) {

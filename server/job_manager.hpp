@@ -20,6 +20,7 @@
 #include "engine/optimizer.hpp"
 #include "server/cache.hpp"
 #include "server/config.hpp"
+#include "server/convergence.hpp"
 #include "server/job_errors.hpp"
 #include "server/job.hpp"
 #include "server/metrics.hpp"
@@ -84,6 +85,7 @@ class JobManager {
     std::uint64_t version = 1;
     Progress progress;
     bool has_progress = false;
+    ConvergenceHistory convergence;  // kept with the summary of a succeeded job
     std::chrono::steady_clock::time_point started;
     std::chrono::steady_clock::time_point deadline;
     std::chrono::steady_clock::time_point last_persist, last_notify;
