@@ -14,6 +14,7 @@
 #include "server/http_transport.hpp"
 #include "server/http_util.hpp"
 #include "server/job_document.hpp"
+#include "server/limits_document.hpp"
 #include "server/log.hpp"
 #include "server/openapi.hpp"
 #include "server/problem.hpp"
@@ -44,6 +45,7 @@ struct HttpServer::Impl {
         server(config, metrics), static_files(config.web_dir), event_streams(config, jobs, metrics) {
     openapi = json_body(openapi_document(config));
     robot = json_body(io::robot_to_json(rabbit()));
+    limits_doc = json_body(limits_document(config.limits));
     setup();
   }
 
@@ -56,7 +58,7 @@ struct HttpServer::Impl {
   GuardedServer server;
   StaticFiles static_files;
   EventStreams event_streams;
-  std::shared_ptr<const CachedBody> openapi, robot;
+  std::shared_ptr<const CachedBody> openapi, robot, limits_doc;
   std::atomic<bool> stopping{false};
 
   void setup();
@@ -270,6 +272,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
       res.set_content(metrics.exposition(), "text/plain; version=0.0.4; charset=utf-8");
       return;
     case RouteId::kRobot: return send_body(req, res, robot, kDocumentCacheControl);
+    case RouteId::kLimits: return send_body(req, res, limits_doc, kDocumentCacheControl);
     case RouteId::kCreateJob:
     case RouteId::kCreateSweep: {
       const JobKind kind = route.id == RouteId::kCreateSweep ? JobKind::kSweep : JobKind::kOptimize;
@@ -283,7 +286,11 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
       const ListQuery query = parse_list_query(req.params, limits);
       const JobPage page = jobs.list(query);
       json list = json::array();
-      for (const JobRecord& j : page.jobs) list.push_back(job_document(j, Artifacts::images_available()));
+      for (const JobRecord& j : page.jobs) {
+        list.push_back(job_document(j, Artifacts::images_available()));
+        // the convergence history is for one job's document, not for every entry of a page
+        if (list.back()["result_summary"].is_object()) list.back()["result_summary"].erase("convergence");
+      }
       json doc = {{"jobs", std::move(list)}};
       if (page.more && !page.jobs.empty()) doc["next_page_token"] = encode_page_token(page.jobs.back().seq);
       send_json(res, 200, doc);

@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "engine/io/documents.hpp"
+#include "server/limits_document.hpp"
 #include "server/problem.hpp"
 #include "server/routes.hpp"
 
@@ -42,6 +43,32 @@ json schemas(const ServerConfig& config) {
                    {"queue_length", {{"type", "integer"}}},
                    {"queue_capacity", {{"type", "integer"}}},
                    {"images", {{"type", "boolean"}}}}}};
+  s["ServerLimits"] = {
+      {"type", "object"},
+      {"description", "gaitsynth.server_limits/1: the server's caps ({min, max[, default, unit]} each) and every robot "
+                      "and limits field with its unit, default and range"},
+      {"required", {"schema", "speed", "solver", "fields"}},
+      {"properties",
+       {{"schema", {{"const", kServerLimitsSchema}}},
+        {"speed", {{"type", "object"}}},
+        {"sweep_speeds", {{"type", "object"}}},
+        {"solver", {{"type", "object"}}},
+        {"trajectory", {{"type", "object"}}},
+        {"images", {{"type", "object"}}},
+        {"page_size", {{"type", "object"}}},
+        {"torque_template", {{"type", "object"}}},
+        {"fields",
+         {{"type", "array"},
+          {"items",
+           {{"type", "object"},
+            {"properties",
+             {{"document", {{"type", "string"}, {"enum", {"robot", "limits"}}}},
+              {"path", {{"type", "string"}}},
+              {"unit", {{"type", "string"}}},
+              {"default", {{"type", "number"}}},
+              {"min", {{"type", "number"}}},
+              {"max", {{"type", "number"}}},
+              {"description", {{"type", "string"}}}}}}}}}}}};
   s["Robot"] = {{"type", "object"},
                 {"description", "gaitsynth.robot/1 (SPEC §4); in a request, the fields given override RABBIT's"},
                 {"properties",

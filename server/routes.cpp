@@ -70,6 +70,10 @@ const std::vector<Route>& routes() {
        "getJobPlot",
        "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
+      {RouteId::kLimits, "GET", "/v1/limits", R"(/v1/limits)", "getLimits",
+       "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
+       "default and range of every robot and limits field (gaitsynth.server_limits/1)",
+       true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
   };
   return table;
 }

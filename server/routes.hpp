@@ -12,6 +12,7 @@ enum class RouteId {
   kIndex, kHealth, kOpenApi, kMetrics, kRobot,
   kCreateJob, kListJobs, kCreateSweep, kGetJob, kDeleteJob, kCancelJob, kEvents,
   kResult, kTrajectory, kAnimation, kFrame, kPlot,
+  kLimits,
 };
 
 struct QueryParameter {

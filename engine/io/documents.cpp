@@ -525,4 +525,23 @@ std::string field_table_markdown() {
   return out.str();
 }
 
+json field_table_json() {
+  json out = json::array();
+  const auto add = [&out](const char* document, const auto& field, double value) {
+    out.push_back({{"document", document}, {"path", field.path}, {"unit", field.unit}, {"default", value},
+                   {"min", field.min}, {"max", field.max}, {"description", field.description}});
+  };
+  Robot r = rabbit();
+  for (const auto& f : robot_fields()) add("robot", f, f.get(r));
+  Limits l = default_limits();
+  for (const auto& f : limit_fields()) add("limits", f, f.get(l));
+  return out;
+}
+
+json default_torque_template_json() {
+  json points = json::array();
+  for (const auto& p : default_limits().torque_template) points.push_back({p[0], p[1]});
+  return points;
+}
+
 }  // namespace gaitsynth::io

@@ -92,5 +92,9 @@ void reject_unknown_fields(const json& object, std::initializer_list<const char*
 
 // Markdown table of every robot and limits field (name, unit, default, range): the README's source.
 std::string field_table_markdown();
+// The same table as JSON, for GET /v1/limits: [{document, path, unit, default, min, max,
+// description}] for every robot and limits field, and the default motor template.
+json field_table_json();
+json default_torque_template_json();
 
 }  // namespace gaitsynth::io
