@@ -119,6 +119,7 @@ export async function request(method, path, body) {
 export const api = {
   health: () => connection.check(),
   robot: () => request('GET', '/v1/robots/rabbit'),
+  limits: () => request('GET', '/v1/limits'),
   submitJob: (body) => request('POST', '/v1/jobs', body),
   submitSweep: (body) => request('POST', '/v1/sweeps', body),
   job: (id) => request('GET', `/v1/jobs/${id}`),

@@ -5,8 +5,15 @@
 //   chart.draw({ xLabel, panels: [{ label, log, series: [{ label, color, points: [[x, y]...],
 //                mode: 'line' | 'points' | 'both', marker: (point) => 'filled' | 'hollow' | 'cross' }] ,
 //                guides: [{ y, label }] }] });
-//   chart.hit(clientX, clientY, accept?) → { series, index, point } of the nearest marker (12 px)
-//   that `accept` takes, or null
+//   chart.hit(clientX, clientY, accept?, radius = 24) → { series, index, point } of the nearest
+//   marker within `radius` px that `accept` takes, or null
+//   chart.enableTooltip(tip, describe, accept?) shows `describe(marker)` in the element `tip` and a
+//   pointer cursor while the mouse is near a marker.
+// A panel with `robust: true` keeps its linear axis on the bulk of the data: values far above
+// (or below) it, such as one 1e6 criterion of a random start, are drawn clipped at the edge.
+// Labels may carry subscripts written "C_Γ", "y_{max}".
+
+import { setupCanvas, cssHeightOf, fillRich } from './canvas.js';
 
 function niceStep(span, count) {
   const raw = span / Math.max(1, count);
@@ -35,43 +42,29 @@ export class Chart {
     this.emptyText = emptyText;
     this.model = null;
     this.markers = [];
-    this.cssHeight = Number(canvas.getAttribute('height')) || 180;  // the backing store's size changes below
-    canvas.style.height = `${this.cssHeight}px`;
+    this.ranges = [];  // per panel: { lo, hi, clipped } of the last drawing (data units, before log)
+    this.cssHeight = cssHeightOf(canvas, 180);
     if (typeof ResizeObserver === 'function') {
       this.observer = new ResizeObserver(() => this.model && this.draw(this.model));
       this.observer.observe(canvas);
     }
   }
 
-  // Canvas backing store at the element's CSS size × devicePixelRatio.
-  prepare() {
-    const c = this.canvas;
-    const cssW = Math.max(50, c.clientWidth || c.width);
-    const cssH = this.cssHeight;
-    const dpr = window.devicePixelRatio || 1;
-    if (c.width !== Math.round(cssW * dpr) || c.height !== Math.round(cssH * dpr)) {
-      c.width = Math.round(cssW * dpr);
-      c.height = Math.round(cssH * dpr);
-    }
-    const ctx = c.getContext('2d');
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    return { ctx, w: cssW, h: cssH };
-  }
-
   draw(model) {
     this.model = model;
-    const { ctx, w, h } = this.prepare();
+    const { ctx, w, h } = setupCanvas(this.canvas, this.cssHeight);
     ctx.clearRect(0, 0, w, h);
     ctx.fillStyle = '#fff';
     ctx.fillRect(0, 0, w, h);
     this.markers = [];
+    this.ranges = [];
     const panels = model.panels || [];
     const all = panels.flatMap((p) => p.series.flatMap((s) => s.points)).filter((p) => Number.isFinite(p[0]));
     ctx.font = '11px system-ui, sans-serif';
     if (!all.length) {
       ctx.fillStyle = '#5b6475';
       ctx.textAlign = 'center';
-      ctx.fillText(model.emptyText || this.emptyText, w / 2, h / 2);
+      fillRich(ctx, model.emptyText || this.emptyText, w / 2, h / 2);
       return;
     }
     let xlo = model.xMin ?? Math.min(...all.map((p) => p[0]));
@@ -86,12 +79,25 @@ export class Chart {
       const y0 = top + pi * (panelH + gap);
       const tx = (v) => (panel.log ? Math.log10(Math.max(v, panel.floor ?? 1e-12)) : v);
       const ys = panel.series.flatMap((s) => s.points.map((p) => p[1])).filter((v) => Number.isFinite(v)).map(tx);
+      let clipped = false;
+      if (panel.robust && !panel.log && ys.length >= 5) {
+        const sorted = [...ys].sort((a, b) => a - b);
+        const q = (f) => sorted[Math.round(f * (sorted.length - 1))];
+        const q10 = q(0.1), q90 = q(0.9);
+        const spread = Math.max(q90 - q10, Math.abs(q90) * 0.05, 1e-12);
+        const keep = ys.filter((v) => v <= q90 + 3 * spread && v >= q10 - 3 * spread);
+        clipped = keep.length < ys.length;
+        ys.length = 0;
+        ys.push(...keep);
+      }
       for (const g of panel.guides || []) ys.push(tx(g.y));
       let ylo = ys.length ? Math.min(...ys) : 0, yhi = ys.length ? Math.max(...ys) : 1;
       if (!(yhi > ylo)) { const d = Math.abs(ylo) * 0.1 || 1; ylo -= d; yhi += d; }
       const pad = (yhi - ylo) * 0.08;
       ylo -= pad; yhi += pad;
-      const Y = (v) => y0 + panelH - ((tx(v) - ylo) / (yhi - ylo)) * panelH;
+      this.ranges.push({ lo: ylo, hi: yhi, clipped });
+      // clipped values sit on the panel's edge
+      const Y = (v) => y0 + panelH - ((Math.min(yhi, Math.max(ylo, tx(v))) - ylo) / (yhi - ylo)) * panelH;
 
       // frame and grid
       ctx.strokeStyle = '#d5d9e0';
@@ -124,8 +130,14 @@ export class Chart {
       ctx.rotate(-Math.PI / 2);
       ctx.textAlign = 'center';
       ctx.fillStyle = '#1d2330';
-      ctx.fillText(panel.label || '', 0, 0);
+      fillRich(ctx, panel.label || '', 0, 0);
       ctx.restore();
+      if (clipped) {
+        ctx.fillStyle = '#8a5a00';
+        ctx.textAlign = 'right';
+        ctx.textBaseline = 'top';
+        ctx.fillText('outliers clipped to the edge', left + plotW - 4, y0 + 3);
+      }
 
       // series
       ctx.save();
@@ -139,9 +151,17 @@ export class Chart {
         ctx.fillStyle = s.color || '#1f5fbf';
         ctx.lineWidth = 1.75;
         if (mode !== 'points' && pts.length) {
+          // a non-finite value breaks the line (phase boundaries where a quantity jumps)
           ctx.beginPath();
-          pts.forEach((p, i) => (i ? ctx.lineTo(X(p[0]), Y(p[1])) : ctx.moveTo(X(p[0]), Y(p[1]))));
+          if (s.dash) ctx.setLineDash(s.dash);
+          let pen = false;
+          for (const p of s.points) {
+            if (!Number.isFinite(p[0]) || !Number.isFinite(p[1])) { pen = false; continue; }
+            if (pen) ctx.lineTo(X(p[0]), Y(p[1])); else ctx.moveTo(X(p[0]), Y(p[1]));
+            pen = true;
+          }
           ctx.stroke();
+          ctx.setLineDash([]);
         }
         if (mode !== 'line' || pts.length === 1) {
           s.points.forEach((p, index) => {
@@ -176,12 +196,13 @@ export class Chart {
           ctx.fillText(tickText(v), px, y0 + panelH + 4);
         }
         ctx.fillStyle = '#1d2330';
-        ctx.fillText(model.xLabel || '', left + plotW / 2, y0 + panelH + 16);
+        fillRich(ctx, model.xLabel || '', left + plotW / 2, y0 + panelH + 16);
       }
     });
 
     // legend (top right of the first panel)
-    const legend = panels.flatMap((p) => p.series.filter((s) => s.label && s.points.length));
+    const legend = panels.flatMap((p) => p.series.filter((s) => s.label && s.points.length))
+      .filter((s, i, all) => all.findIndex((t) => t.label === s.label) === i);
     if (model.legend && legend.length) {
       ctx.textAlign = 'right';
       ctx.textBaseline = 'top';
@@ -190,22 +211,37 @@ export class Chart {
         ctx.fillStyle = s.color;
         ctx.fillRect(w - right - 10, ly + 2, 8, 8);
         ctx.fillStyle = '#1d2330';
-        ctx.fillText(s.label, w - right - 14, ly);
+        fillRich(ctx, s.label, w - right - 14, ly);
         ly += 14;
       }
     }
   }
 
-  // The marker nearest to a client position (within 12 px), or null.
-  hit(clientX, clientY, accept = () => true) {
+  // The marker nearest to a client position (within `radius` px), or null.
+  hit(clientX, clientY, accept = () => true, radius = 24) {
     const r = this.canvas.getBoundingClientRect();
     const x = clientX - r.left, y = clientY - r.top;
-    let best = null, bestD = 144;
+    let best = null, bestD = radius * radius;
     for (const m of this.markers) {
       if (!accept(m)) continue;
       const d = (m.px - x) ** 2 + (m.py - y) ** 2;
       if (d < bestD) { bestD = d; best = m; }
     }
     return best;
+  }
+
+  enableTooltip(tip, describe, accept = () => true) {
+    const c = this.canvas;
+    c.addEventListener('mousemove', (ev) => {
+      const m = this.hit(ev.clientX, ev.clientY, accept);
+      c.style.cursor = m ? 'pointer' : '';
+      if (!m) { tip.hidden = true; return; }
+      tip.textContent = describe(m);
+      tip.hidden = false;
+      const left = Math.min(m.px + 12, c.clientWidth - tip.offsetWidth - 4);
+      tip.style.left = `${Math.max(0, left)}px`;
+      tip.style.top = `${Math.max(0, m.py - tip.offsetHeight - 8)}px`;
+    });
+    c.addEventListener('mouseleave', () => { tip.hidden = true; c.style.cursor = ''; });
   }
 }

@@ -1,25 +1,11 @@
-// The job form: the robot's fields are built from the document the server reports
-// (GET /v1/robots/rabbit), the limits from the SPEC §3 defaults (the server has no endpoint for
-// them), the solver options are optional. Every input is registered under the request path it
-// fills ("robot.links.torso.mass", "limits.torque_template[1][0]"), so a problem+json `field`
-// from the server lands next to the input it names.
+// The job form. Its fields are built from what the server reports: the robot from
+// GET /v1/robots/rabbit, every field's unit, range and default (robot and limits documents) and the
+// request limits (speed range, random starts, iterations, time limit) from GET /v1/limits. Every
+// input is registered under the request path it fills ("robot.links.torso.mass",
+// "limits.torque_template[1][0]"), so a problem+json `field` from the server lands next to the input
+// it names, and an error goes away as soon as its field is edited.
 
-import { el, fmt } from './format.js';
-
-// SPEC §3 / README "Documents and limits": the defaults of gaitsynth.limits/1.
-export const DEFAULT_LIMITS = {
-  torque_template: [[0, 140], [12, 140]],
-  max_joint_rate: 12,
-  friction_coefficient: 0.7,
-  min_normal_force: 20,
-  swing_clearance: 0.05,
-  joint_stops: {
-    hip: { min: -4.537856055, max: -1.919862177 },
-    knee: { min: -4.01425728, max: -2.21656815 },
-  },
-  leg_reach_margin: 0.002,
-  min_alpha_rate: 0.02,
-};
+import { el, fmt, prettyUnit, richText } from './format.js';
 
 const ROBOT_GROUPS = [
   { legend: 'Torso', prefix: 'links.torso.' },
@@ -28,34 +14,34 @@ const ROBOT_GROUPS = [
   { legend: 'Joints and gravity', prefix: '' },  // everything else
 ];
 
-const LINK_FIELD = {
-  length: ['Length', 'm'],
-  mass: ['Mass', 'kg'],
-  com: ['CoM distance', 'm'],
-  inertia: ['Inertia about CoM', 'kg·m²'],
+// Short labels; units, ranges and defaults come from the server's field table.
+const LINK_FIELD = { length: 'Length', mass: 'Mass', com: 'CoM distance', inertia: 'Inertia about CoM' };
+
+const ROBOT_LABELS = {
+  gravity: 'Gravity',
+  rotor_inertia: 'Rotor inertia (reflected, per joint)',
+  'friction.coulomb.hip': 'Coulomb friction Γ_s, hips',
+  'friction.coulomb.knee': 'Coulomb friction Γ_s, knees',
+  'friction.viscous.hip': 'Viscous friction F_v, hips',
+  'friction.viscous.knee': 'Viscous friction F_v, knees',
 };
 
-const ROBOT_META = {
-  gravity: ['Gravity', 'm/s²'],
-  rotor_inertia: ['Rotor inertia (reflected, per joint)', 'kg·m²'],
-  'friction.coulomb.hip': ['Coulomb friction Γs, hips', 'N·m'],
-  'friction.coulomb.knee': ['Coulomb friction Γs, knees', 'N·m'],
-  'friction.viscous.hip': ['Viscous friction Fv, hips', 'N·m·s/rad'],
-  'friction.viscous.knee': ['Viscous friction Fv, knees', 'N·m·s/rad'],
+const LIMIT_LABELS = {
+  friction_coefficient: 'Friction coefficient μ',
+  min_normal_force: 'Minimum normal force',
+  swing_clearance: 'Swing clearance y_{max}',
+  max_joint_rate: 'Maximum joint rate |ω|',
+  'joint_stops.hip.min': 'Hip stop, lower (δ_2, δ_2−δ_3)',
+  'joint_stops.hip.max': 'Hip stop, upper',
+  'joint_stops.knee.min': 'Knee stop, lower (δ_1, δ_4)',
+  'joint_stops.knee.max': 'Knee stop, upper',
+  leg_reach_margin: 'Leg reach margin',
+  min_alpha_rate: 'Minimum |α̇|',
 };
-
-const LIMIT_META = {
-  friction_coefficient: ['Friction coefficient μ', ''],
-  min_normal_force: ['Minimum normal force', 'N'],
-  swing_clearance: ['Swing clearance y_max', 'm'],
-  max_joint_rate: ['Maximum joint rate |ω|', 'rad/s'],
-  'joint_stops.hip.min': ['Hip stop, lower (δ2, δ2−δ3)', 'rad'],
-  'joint_stops.hip.max': ['Hip stop, upper', 'rad'],
-  'joint_stops.knee.min': ['Knee stop, lower (δ1, δ4)', 'rad'],
-  'joint_stops.knee.max': ['Knee stop, upper', 'rad'],
-  leg_reach_margin: ['Leg reach margin', ''],
-  min_alpha_rate: ['Minimum |α̇|', 'rad/s'],
-};
+const LIMIT_GROUPS = [
+  { legend: 'Contact and swing foot', paths: ['friction_coefficient', 'min_normal_force', 'swing_clearance'] },
+  { legend: 'Joints', paths: ['max_joint_rate'] },
+];
 
 function flatten(obj, prefix = '', out = {}) {
   for (const [k, v] of Object.entries(obj || {})) {
@@ -83,16 +69,30 @@ export function stableJson(v) {
 function idFor(path) { return 'f-' + path.replace(/[^A-Za-z0-9]+/g, '-'); }
 
 // Where messages for a path go: exact registration, else the nearest registered parent
-// ("robot.links.torso.mass" → "robot.links.torso" → "robot"), else nothing.
-export class ErrorRegistry {
+// ("robot.links.torso.mass" → "robot.links.torso" → "robot"), else nothing. A shown message
+// belongs to an owner (the box of the form that submitted) and goes away when its input (or
+// anything inside its container) is edited; `dismiss` events tell the owners.
+export class ErrorRegistry extends EventTarget {
   constructor() {
-    this.targets = new Map();  // path → { input?, error, container, details? }
-    this.shown = [];
+    super();
+    this.targets = new Map();  // path → { input?, error, container, path }
+    this.shown = [];           // targets showing a message
   }
 
-  register(path, target) { this.targets.set(path, target); }
+  register(path, target) {
+    target.path = path;
+    this.targets.set(path, target);
+    const source = target.input || target.container;
+    if (source) {
+      const fixed = () => { if (this.shown.includes(target)) this.dismiss(target); };
+      source.addEventListener('input', fixed);
+      source.addEventListener('change', fixed);
+    }
+  }
+
   unregisterPrefix(prefix) {
     for (const k of [...this.targets.keys()]) if (k.startsWith(prefix)) this.targets.delete(k);
+    this.shown = this.shown.filter((t) => !t.path.startsWith(prefix));
   }
 
   find(path) {
@@ -106,24 +106,39 @@ export class ErrorRegistry {
     return p && this.targets.has(p) ? this.targets.get(p) : null;
   }
 
-  clear() {
-    for (const t of this.shown) {
-      t.error.hidden = true;
-      t.error.textContent = '';
-      if (t.input) t.input.removeAttribute('aria-invalid');
-    }
-    this.shown = [];
+  hide(t) {
+    t.error.hidden = true;
+    t.error.textContent = '';
+    if (t.input) t.input.removeAttribute('aria-invalid');
+  }
+
+  dismiss(t) {
+    this.hide(t);
+    this.shown = this.shown.filter((x) => x !== t);
+    this.dispatchEvent(new CustomEvent('dismiss', { detail: { owner: t.owner, path: t.path } }));
+  }
+
+  // Clears the messages of `owner` (every message when owner is undefined).
+  clear(owner) {
+    for (const t of this.shown) if (owner === undefined || t.owner === owner) this.hide(t);
+    this.shown = this.shown.filter((t) => !(owner === undefined || t.owner === owner));
+    this.dispatchEvent(new CustomEvent('dismiss', { detail: { owner } }));
+  }
+
+  count(owner, prefix = '') {
+    return this.shown.filter((t) => (owner === undefined || t.owner === owner) && t.path.startsWith(prefix)).length;
   }
 
   // Shows `message` next to the input for `path`; returns the element to focus, or null.
-  show(path, message) {
+  show(path, message, owner) {
     const t = this.find(path);
     if (!t) return null;
     t.error.textContent = message;
     t.error.hidden = false;
+    t.owner = owner;
     if (t.input) t.input.setAttribute('aria-invalid', 'true');
     for (let d = t.error.closest('details'); d; d = d.parentElement.closest('details')) d.open = true;
-    this.shown.push(t);
+    if (!this.shown.includes(t)) this.shown.push(t);
     return t.input || t.container;
   }
 }
@@ -138,7 +153,11 @@ export class JobForm {
   constructor(errors) {
     this.errors = errors;
     this.robotDefaults = null;
-    this.numberInputs = new Map();  // path → { input, def }
+    this.robotName = 'RABBIT';
+    this.fields = { robot: new Map(), limits: new Map() };  // path → { unit, default, min, max, description }
+    this.templateDefault = [];
+    this.requestLimits = null;
+    this.numberInputs = new Map();  // path → { input, def, container }
     this.templateRows = [];
     this.speed = document.getElementById('speed');
     this.slider = document.getElementById('speed-slider');
@@ -161,22 +180,23 @@ export class JobForm {
     document.getElementById('robot-reset').addEventListener('click', () => this.resetSection('robot.'));
     document.getElementById('limits-reset').addEventListener('click', () => {
       this.resetSection('limits.');
-      this.setTemplate(DEFAULT_LIMITS.torque_template);
+      this.setTemplate(this.templateDefault);
     });
-    this.buildLimits();
+    errors.addEventListener('dismiss', () => this.markChanged());
     this.buildSolver();
   }
 
   // --- building ---------------------------------------------------------------------------
 
-  numberField(path, label, unit, def, { placeholder } = {}) {
+  numberField(path, label, unit, def, { placeholder, min, max, title } = {}) {
     const id = idFor(path);
-    const input = el('input', { id, type: 'number', step: 'any', inputmode: 'decimal', 'aria-describedby': `${id}-error` });
+    const input = el('input', { id, type: 'number', step: 'any', inputmode: 'decimal', 'aria-describedby': `${id}-error`,
+      min, max, title });
     if (def !== undefined && def !== null) input.value = String(def);
     if (placeholder !== undefined) input.placeholder = placeholder;
     const error = el('p', { id: `${id}-error`, class: 'field-error', hidden: true });
     const container = el('div', { class: 'field', dataset: { path } },
-      el('label', { for: id }, label, unit ? ' ' : '', unit ? el('span', { class: 'unit', text: unit }) : null),
+      el('label', { for: id }, ...richText(label), unit ? ' ' : '', unit ? el('span', { class: 'unit', text: prettyUnit(unit) }) : null),
       input, error);
     this.errors.register(path, { input, error, container });
     this.numberInputs.set(path, { input, def, container });
@@ -184,8 +204,48 @@ export class JobForm {
     return container;
   }
 
+  // A field of the server's table as an input: its unit, range (min/max and a tooltip) and default.
+  tableField(doc, path, label, value) {
+    const f = this.fields[doc].get(path) || {};
+    const range = f.min !== undefined ? ` (${fmt(f.min, 6)} to ${fmt(f.max, 6)}${f.unit ? ' ' + prettyUnit(f.unit) : ''})` : '';
+    return this.numberField(`${doc}.${path}`, label || f.description || path, f.unit || '', value ?? f.default,
+      { min: f.min, max: f.max, title: f.description ? `${f.description}${range}` : undefined });
+  }
+
+  // GET /v1/limits: the request limits, and the unit, range and default of every robot and limits
+  // field. Builds the limits section and sets the ranges of the speed and solver inputs.
+  setServerLimits(doc) {
+    this.requestLimits = doc;
+    for (const f of doc.fields || []) if (this.fields[f.document]) this.fields[f.document].set(f.path, f);
+    this.templateDefault = (doc.torque_template && doc.torque_template.default) || [];
+    const sp = doc.speed || {};
+    for (const input of [this.speed, this.slider]) {
+      if (sp.min !== undefined) input.min = String(sp.min);
+      if (sp.max !== undefined) input.max = String(sp.max);
+    }
+    document.getElementById('speed-range').textContent =
+      sp.min !== undefined ? `The server accepts ${fmt(sp.min)} to ${fmt(sp.max)} m/s.` : '';
+    const solver = doc.solver || {};
+    const setMax = (path, lim) => {
+      const e = this.numberInputs.get(path);
+      if (!e || !lim) return;
+      if (lim.min !== undefined) e.input.min = String(lim.min);
+      if (lim.max !== undefined) e.input.max = String(lim.max);
+      if (lim.default !== undefined) e.input.placeholder = `${fmt(lim.default)} (server default)`;
+      const label = e.container.querySelector('label');
+      label.querySelector('.range')?.remove();
+      if (lim.max !== undefined) label.append(el('span', { class: 'unit range', text: ` ≤ ${fmt(lim.max)}` }));
+    };
+    setMax('solver.multistart', solver.multistart);
+    setMax('solver.max_iterations', solver.max_iterations);
+    setMax('solver.time_limit_s', solver.time_limit_s);
+    this.buildLimits();
+    if (this.robotDefaults) this.setRobot(this.robotDefaults);
+  }
+
   setRobot(robot) {
     this.robotDefaults = robot;
+    this.robotName = (robot.name || 'rabbit').toUpperCase();
     const host = document.getElementById('robot-fields');
     host.replaceChildren();
     this.errors.unregisterPrefix('robot.');
@@ -195,7 +255,7 @@ export class JobForm {
     for (const g of ROBOT_GROUPS) {
       const mine = leaves.filter(([p]) => !used.has(p) && p.startsWith(g.prefix));
       // the documented order (length, mass, CoM, inertia; the joints' table order), then the rest
-      const order = g.prefix ? Object.keys(LINK_FIELD).map((k) => g.prefix + k) : Object.keys(ROBOT_META);
+      const order = g.prefix ? Object.keys(LINK_FIELD).map((k) => g.prefix + k) : Object.keys(ROBOT_LABELS);
       const rank = (p) => (order.indexOf(p) < 0 ? order.length : order.indexOf(p));
       mine.sort((a, b) => rank(a[0]) - rank(b[0]));
       if (!mine.length) continue;
@@ -203,15 +263,15 @@ export class JobForm {
       const grid = el('div', { class: 'grid-fields' });
       for (const [p, v] of mine) {
         used.add(p);
-        let label, unit;
+        let label;
         if (g.prefix) {
           const key = p.slice(g.prefix.length);
-          [label, unit] = LINK_FIELD[key] || [key, ''];
+          label = LINK_FIELD[key] || key;
           if (key === 'com') label = g.prefix.includes('tibia') ? 'CoM from knee' : 'CoM from hip';
         } else {
-          [label, unit] = ROBOT_META[p] || [p, ''];
+          label = ROBOT_LABELS[p] || p;
         }
-        grid.append(this.numberField(`robot.${p}`, label, unit, v));
+        grid.append(this.tableField('robot', p, label, v));
       }
       fs.append(grid);
       if (g.prefix) {
@@ -227,33 +287,36 @@ export class JobForm {
 
   buildLimits() {
     const host = document.getElementById('limits-fields');
+    host.replaceChildren();
+    this.errors.unregisterPrefix('limits.');
+    for (const k of [...this.numberInputs.keys()]) if (k.startsWith('limits.')) this.numberInputs.delete(k);
     const tpl = el('fieldset', { dataset: { path: 'limits.torque_template' } },
-      el('legend', { text: 'Motor template Γmax(|ω|), a polyline' }));
+      el('legend', {}, ...richText('Motor template Γ_{max}(|ω|), a polyline')));
     const table = el('table', { class: 'template-table' },
-      el('thead', {}, el('tr', {}, el('th', { scope: 'col', text: '|ω| (rad/s)' }), el('th', { scope: 'col', text: 'Γmax (N·m)' }),
+      el('thead', {}, el('tr', {}, el('th', { scope: 'col', text: '|ω| (rad/s)' }), el('th', { scope: 'col' }, ...richText('Γ_{max} (N·m)')),
         el('th', { scope: 'col' }, el('span', { class: 'visually-hidden', text: 'Remove' })))),
       el('tbody'));
     this.templateBody = table.tBodies[0];
     const tplError = el('p', { class: 'field-error', hidden: true, id: 'f-limits-torque_template-error' });
     const add = el('button', { type: 'button', class: 'secondary small', text: 'Add a point',
-      onclick: () => { const last = this.readTemplateRaw().at(-1) || [0, 140]; this.addTemplateRow([Number(last[0]) + 1, last[1]]); this.markChanged(); } });
+      onclick: () => {
+        const last = this.readTemplateRaw().at(-1) || this.templateDefault.at(-1) || [0, 0];
+        this.addTemplateRow([Number(last[0]) + 1, last[1]]);
+        this.markChanged();
+      } });
     tpl.append(table, tplError, add);
     this.errors.register('limits.torque_template', { error: tplError, container: tpl });
-    this.setTemplate(DEFAULT_LIMITS.torque_template);
+    this.setTemplate(this.templateDefault);
 
-    const contact = el('fieldset', {}, el('legend', { text: 'Contact and swing foot' }),
-      el('div', { class: 'grid-fields' },
-        ['friction_coefficient', 'min_normal_force', 'swing_clearance'].map((p) =>
-          this.numberField(`limits.${p}`, LIMIT_META[p][0], LIMIT_META[p][1], DEFAULT_LIMITS[p]))));
-    const joints = el('fieldset', {}, el('legend', { text: 'Joints' }),
-      el('div', { class: 'grid-fields' }, this.numberField('limits.max_joint_rate', ...LIMIT_META.max_joint_rate, DEFAULT_LIMITS.max_joint_rate)));
-    const flat = flatten(DEFAULT_LIMITS);
+    const all = [...this.fields.limits.keys()];
+    const grouped = new Set(LIMIT_GROUPS.flatMap((g) => g.paths));
+    const groups = LIMIT_GROUPS.map((g) => el('fieldset', {}, el('legend', { text: g.legend }),
+      el('div', { class: 'grid-fields' }, g.paths.filter((p) => this.fields.limits.has(p)).map((p) => this.tableField('limits', p, LIMIT_LABELS[p])))));
     const more = el('details', { class: 'section' }, el('summary', { text: 'More limits (joint stops, reach, α̇)' }),
-      el('div', { class: 'grid-fields' },
-        ['joint_stops.hip.min', 'joint_stops.hip.max', 'joint_stops.knee.min', 'joint_stops.knee.max', 'leg_reach_margin', 'min_alpha_rate']
-          .map((p) => this.numberField(`limits.${p}`, LIMIT_META[p][0], LIMIT_META[p][1], flat[p]))),
+      el('div', { class: 'grid-fields' }, all.filter((p) => !grouped.has(p)).map((p) => this.tableField('limits', p, LIMIT_LABELS[p]))),
       el('p', { class: 'help', text: 'Joint stops in the paper\'s convention (upright: δ = (−π, −π, 0, −π)).' }));
-    host.append(tpl, contact, joints, more);
+    host.append(tpl, ...groups, more);
+    this.markChanged();
   }
 
   setTemplate(points) {
@@ -312,10 +375,10 @@ export class JobForm {
     host.append(
       el('div', { class: 'field' }, el('label', { for: algId, text: 'Algorithm' }), alg, algError),
       el('div', { class: 'grid-fields' },
-        this.numberField('solver.multistart', 'Random starts', '', null, { placeholder: '0' }),
+        this.numberField('solver.multistart', 'Random starts', '', null, { placeholder: '0', min: 0 }),
         this.numberField('solver.seed', 'Seed', '', null, { placeholder: '1' }),
         this.numberField('solver.time_limit_s', 'Time limit', 's', null, { placeholder: 'server default' }),
-        this.numberField('solver.max_iterations', 'Max. iterations', '', null, { placeholder: '400' })),
+        this.numberField('solver.max_iterations', 'Max. iterations', '', null, { placeholder: 'server default', min: 1 })),
       el('p', { class: 'help', text: 'Empty fields use the server\'s defaults.' }));
   }
 
@@ -357,14 +420,17 @@ export class JobForm {
     }
     const tpl = this.templateRows.map((c, i) => [num(c[0].input, `limits.torque_template[${i}][0]`),
       num(c[1].input, `limits.torque_template[${i}][1]`)]);
-    const def = DEFAULT_LIMITS.torque_template;
-    const same = tpl.length === def.length && tpl.every((p, i) => p[0] === def[i][0] && p[1] === def[i][1]);
-    if (!same) limits.torque_template = tpl.map((p) => p.map((v) => (v === undefined ? null : v)));
+    if (!this.sameTemplate(tpl)) limits.torque_template = tpl.map((p) => p.map((v) => (v === undefined ? null : v)));
     if (this.algorithm.value) solver.algorithm = this.algorithm.value;
     if (Object.keys(robot).length) body.robot = robot;
     if (Object.keys(limits).length) body.limits = limits;
     if (Object.keys(solver).length) body.solver = solver;
     return { body, problems };
+  }
+
+  sameTemplate(points) {
+    const def = this.templateDefault;
+    return points.length === def.length && points.every((p, i) => Number(p[0]) === def[i][0] && Number(p[1]) === def[i][1]);
   }
 
   // The request without its speed and solver (what makes two gaits comparable for a warm start).
@@ -378,33 +444,35 @@ export class JobForm {
   resetSection(prefix) {
     for (const [path, { input, def }] of this.numberInputs)
       if (path.startsWith(prefix)) input.value = def === undefined || def === null ? '' : String(def);
+    for (const t of [...this.errors.shown]) if (t.path.startsWith(prefix)) this.errors.dismiss(t);
     this.markChanged();
   }
 
-  // Puts a stored request (a job's `request`) into the form.
-  load(request) {
+  // Puts a stored request (a job's `request`) into the form; `speed` overrides its speed (a
+  // sweep's point).
+  load(request, { speed } = {}) {
     this.resetSection('robot.');
     this.resetSection('limits.');
     this.resetSection('solver.');
-    this.setTemplate(DEFAULT_LIMITS.torque_template);
+    this.setTemplate(this.templateDefault);
     this.algorithm.value = '';
-    const speed = request.speed ?? (request.speeds ? request.speeds[0] : undefined);
-    if (speed !== undefined) { this.speed.value = String(speed); this.slider.value = String(speed); }
+    const v = speed ?? request.speed ?? (request.speeds ? request.speeds[0] : undefined);
+    if (v !== undefined) this.setSpeed(v);
     this.coulomb.checked = request.coulomb_friction !== false;
     for (const [section, doc] of [['robot', request.robot], ['limits', request.limits], ['solver', request.solver]]) {
       if (!doc) continue;
-      for (const [p, v] of Object.entries(flatten(doc))) {
-        if (section === 'limits' && p === 'torque_template') { this.setTemplate(v); continue; }
-        if (section === 'solver' && p === 'algorithm') { this.algorithm.value = v; continue; }
+      for (const [p, val] of Object.entries(flatten(doc))) {
+        if (section === 'limits' && p === 'torque_template') { this.setTemplate(val); continue; }
+        if (section === 'solver' && p === 'algorithm') { this.algorithm.value = val; continue; }
         const entry = this.numberInputs.get(`${section}.${p}`);
-        if (entry && typeof v === 'number') entry.input.value = String(v);
+        if (entry && typeof val === 'number') entry.input.value = String(val);
       }
     }
     this.markChanged();
   }
 
   setSpeed(v) {
-    this.speed.value = String(Number(v.toFixed(6)));
+    this.speed.value = String(Number(Number(v).toFixed(6)));
     this.slider.value = String(v);
   }
 
@@ -419,17 +487,18 @@ export class JobForm {
       }
       return n;
     };
-    const note = (id, n, base) => {
+    // the note on a closed section: its problems first, then how many values differ from the defaults
+    const note = (id, prefix, n, base) => {
       const e = document.getElementById(id);
-      e.textContent = n ? `${n} changed` : base;
-      e.classList.toggle('changed', n > 0);
+      const bad = this.errors.count(undefined, prefix);
+      e.textContent = bad ? `${bad} to fix` : n ? `${n} changed` : base;
+      e.classList.toggle('changed', n > 0 && !bad);
+      e.classList.toggle('bad', bad > 0);
     };
-    note('robot-note', count('robot.'), 'RABBIT defaults');
-    const tpl = this.readTemplateRaw();
-    const def = DEFAULT_LIMITS.torque_template;
-    const tplChanged = !(tpl.length === def.length && tpl.every((p, i) => Number(p[0]) === def[i][0] && Number(p[1]) === def[i][1]));
-    note('limits-note', count('limits.') + (tplChanged ? 1 : 0), 'SPEC defaults');
-    note('solver-note', count('solver.') + (this.algorithm && this.algorithm.value ? 1 : 0), 'defaults');
+    note('robot-note', 'robot', count('robot.'), `${this.robotName} defaults`);
+    const tplChanged = this.templateRows.length > 0 && !this.sameTemplate(this.readTemplateRaw());
+    note('limits-note', 'limits', count('limits.') + (tplChanged ? 1 : 0), 'defaults');
+    note('solver-note', 'solver', count('solver.') + (this.algorithm && this.algorithm.value ? 1 : 0), 'server defaults');
   }
 }
 

@@ -43,3 +43,37 @@ export function el(tag, attrs = {}, ...children) {
   }
   return node;
 }
+
+// Text with subscripts written as "C_Γ", "y_max" or "T_{ss}" as DOM nodes (<sub>), so that
+// symbols read as in the paper instead of with a literal underscore.
+const SUBSCRIPT = /_(\{[^}]*\}|[A-Za-zΓα-ω0-9]+)/g;
+export function richText(text) {
+  const out = [];
+  let last = 0;
+  for (const m of String(text).matchAll(SUBSCRIPT)) {
+    if (m.index > last) out.push(document.createTextNode(text.slice(last, m.index)));
+    const sub = m[1].startsWith('{') ? m[1].slice(1, -1) : m[1];
+    out.push(el('sub', { text: sub }));
+    last = m.index + m[0].length;
+  }
+  if (last < text.length) out.push(document.createTextNode(text.slice(last)));
+  return out;
+}
+
+// The same split for canvas text: [{ text, sub }] runs.
+export function subscriptRuns(text) {
+  const out = [];
+  let last = 0;
+  for (const m of String(text).matchAll(SUBSCRIPT)) {
+    if (m.index > last) out.push({ text: text.slice(last, m.index), sub: false });
+    out.push({ text: m[1].startsWith('{') ? m[1].slice(1, -1) : m[1], sub: true });
+    last = m.index + m[0].length;
+  }
+  if (last < text.length) out.push({ text: text.slice(last), sub: false });
+  return out;
+}
+
+// Units as the server's field table writes them ("kg m^2", "N m s/rad") in print form.
+export function prettyUnit(unit) {
+  return String(unit || '').replace(/\^2/g, '²').replace(/\^3/g, '³').replace(/ /g, '·');
+}

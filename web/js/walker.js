@@ -1,7 +1,11 @@
 // The stick figure walking, drawn on a <canvas> from a trajectory document (gaitsynth.trajectory/1):
 // play, pause, scrub, playback speed. Positions are interpolated linearly between samples; the
 // trajectory covers whole half steps of a cyclic gait, so playback loops seamlessly by shifting the
-// world by the distance the hip travelled over one loop.
+// world by the distance the hip travelled over one loop. Like the server's GIF it shows the swing
+// foot's path over the current single support with the clearance parabola it must stay above,
+// the centre of mass projected on the ground, and a scale for the reaction arrows.
+
+import { setupCanvas, cssHeightOf } from './canvas.js';
 
 const LEG_COLORS = { a: '#1f5fbf', b: '#d9730d' };
 
@@ -25,8 +29,10 @@ export class Walker {
     this.raf = 0;
     this.lastTick = 0;
     this.weight = 1;
-    this.cssHeight = Number(canvas.getAttribute('height')) || 320;
-    canvas.style.height = `${this.cssHeight}px`;
+    this.cssHeight = cssHeightOf(canvas, 320);
+    this.speed = null;          // speed of the loaded gait, m/s
+    this.stepLength = 0;
+    this.clearance = 0;         // y_max of the clearance parabola, m
 
     playButton.addEventListener('click', () => this.toggle());
     scrub.addEventListener('input', () => this.seek(Number(scrub.value), { fromScrub: true }));
@@ -37,8 +43,9 @@ export class Walker {
 
   get loaded() { return this.samples.length > 1; }
 
-  // `trajectory`: the document; `robot`: its robot document (for the weight used to scale forces).
-  load(trajectory) {
+  // `trajectory`: the document (its robot gives the weight that scales the reaction arrows);
+  // `clearance`: y_max of the gait's limits, for the parabola under the swing foot.
+  load(trajectory, { clearance = 0 } = {}) {
     const wasPlaying = this.playing;
     this.pause();
     this.samples = trajectory.samples || [];
@@ -46,6 +53,17 @@ export class Walker {
     this.duration = last ? last.t - first.t : 0;
     this.t0 = first ? first.t : 0;
     this.stride = last ? last.hip[0] - first.hip[0] : 0;
+    this.speed = trajectory.speed ?? null;
+    this.stepLength = trajectory.step_length || 0;
+    this.clearance = clearance;
+    // each sample's phase: [first, last] index of the run of samples with its support
+    this.phaseOf = new Array(this.samples.length);
+    for (let i = 0; i < this.samples.length;) {
+      let j = i;
+      while (j + 1 < this.samples.length && this.samples[j + 1].support === this.samples[i].support) j++;
+      for (let k = i; k <= j; k++) this.phaseOf[k] = [i, j];
+      i = j + 1;
+    }
     const r = trajectory.robot;
     if (r && r.links) {
       const m = r.links.torso.mass + 2 * (r.links.femur.mass + r.links.tibia.mass);
@@ -61,6 +79,7 @@ export class Walker {
   clear() {
     this.pause();
     this.samples = [];
+    this.speed = null;
     this.draw();
   }
 
@@ -121,6 +140,7 @@ export class Walker {
       const mid = (lo + hi) >> 1;
       if (S[mid].t <= tt) lo = mid; else hi = mid;
     }
+    this.index = lo;
     const a = S[lo], b = S[hi];
     const span = b.t - a.t;
     const s = span > 0 ? Math.min(1, Math.max(0, (tt - a.t) / span)) : 0;
@@ -137,15 +157,7 @@ export class Walker {
   }
 
   draw() {
-    const c = this.canvas;
-    const cssW = Math.max(100, c.clientWidth || 600), cssH = this.cssHeight;
-    const dpr = window.devicePixelRatio || 1;
-    if (c.width !== Math.round(cssW * dpr) || c.height !== Math.round(cssH * dpr)) {
-      c.width = Math.round(cssW * dpr);
-      c.height = Math.round(cssH * dpr);
-    }
-    const ctx = c.getContext('2d');
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const { ctx, w: cssW, h: cssH } = setupCanvas(this.canvas, this.cssHeight, 100);
     ctx.fillStyle = '#fbfcfe';
     ctx.fillRect(0, 0, cssW, cssH);
     const groundY = cssH - 36;
@@ -158,6 +170,7 @@ export class Walker {
       return;
     }
     const s = this.sampleAt(this.t);
+    this.marks = { swingPathPoints: 0 };
     const shift = this.loops * this.stride;
     const camX = s.hip[0] + shift;
     const X = (p) => cssW / 2 + (p[0] + shift - camX) * scale;
@@ -192,6 +205,50 @@ export class Walker {
       ctx.beginPath(); ctx.arc(X(p), Y(p), r, 0, 2 * Math.PI); ctx.fill();
     };
 
+    // the swing foot's path over this single support, above the clearance parabola
+    // y_max·(1 − x²/d²), x from the stance foot
+    if (s.support === 'a' || s.support === 'b') {
+      const stance = s.support, swing = stance === 'a' ? 'b' : 'a';
+      const [first, last] = this.phaseOf[this.index] || [this.index, this.index];
+      const d = this.stepLength, foot = this.samples[first].feet[stance];
+      if (d > 0 && this.clearance > 0) {
+        ctx.strokeStyle = '#b9c1cf';
+        ctx.lineWidth = 1.25;
+        ctx.setLineDash([5, 4]);
+        ctx.beginPath();
+        for (let i = 0; i <= 32; i++) {
+          const x = -d + (2 * d * i) / 32;
+          const p = [foot[0] + x, this.clearance * (1 - (x * x) / (d * d))];
+          if (i) ctx.lineTo(X(p), Y(p)); else ctx.moveTo(X(p), Y(p));
+        }
+        ctx.stroke();
+      }
+      this.marks = { swingPathPoints: last - first + 1 };
+      ctx.strokeStyle = LEG_COLORS[swing];
+      ctx.globalAlpha = 0.45;
+      ctx.lineWidth = 2;
+      ctx.setLineDash([2, 3]);
+      ctx.beginPath();
+      for (let k = first; k <= last; k++) {
+        const p = this.samples[k].feet[swing];
+        if (k > first) ctx.lineTo(X(p), Y(p)); else ctx.moveTo(X(p), Y(p));
+      }
+      ctx.stroke();
+      ctx.setLineDash([]);
+      ctx.globalAlpha = 1;
+    }
+    // the centre of mass projected on the ground
+    this.marks.comGround = [X(s.com), groundY];
+    ctx.strokeStyle = 'rgba(179, 38, 30, 0.55)';
+    ctx.lineWidth = 1;
+    ctx.setLineDash([3, 3]);
+    ctx.beginPath(); ctx.moveTo(X(s.com), Y(s.com)); ctx.lineTo(X(s.com), groundY); ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.fillStyle = '#b3261e';
+    ctx.beginPath();
+    ctx.moveTo(X(s.com), groundY - 5); ctx.lineTo(X(s.com) + 5, groundY); ctx.lineTo(X(s.com), groundY + 5); ctx.lineTo(X(s.com) - 5, groundY);
+    ctx.fill();
+
     // the leg further from the viewer first (leg b), then the torso, then leg a
     for (const leg of ['b', 'a']) {
       line(s.hip, s.knees[leg], LEG_COLORS[leg], 7);
@@ -224,6 +281,21 @@ export class Walker {
         ctx.lineTo(X(tip) - 8 * Math.cos(ang + 0.4), Y(tip) - 8 * Math.sin(ang + 0.4));
         ctx.fill();
       }
+      // scale: a bar of a round force near a quarter of the weight
+      const quarter = this.weight / 4;
+      const mag = 10 ** Math.floor(Math.log10(quarter));
+      const bar = [1, 2, 5, 10].map((m) => m * mag).filter((v) => v <= quarter).pop() || mag;
+      const len = bar * k * scale;
+      const bx = cssW - 14 - len, by = 22;
+      ctx.strokeStyle = '#1e7a3c';
+      ctx.lineWidth = 2;
+      ctx.beginPath(); ctx.moveTo(bx, by); ctx.lineTo(bx + len, by);
+      ctx.moveTo(bx, by - 4); ctx.lineTo(bx, by + 4); ctx.moveTo(bx + len, by - 4); ctx.lineTo(bx + len, by + 4); ctx.stroke();
+      ctx.fillStyle = '#1e7a3c';
+      ctx.font = '11px system-ui, sans-serif';
+      ctx.textAlign = 'right';
+      ctx.fillText(`reaction ${bar} N (weight ${Math.round(this.weight)} N)`, cssW - 14, by + 16);
+      this.forceScale = { newtons: bar, px: len };
     }
 
     // caption
