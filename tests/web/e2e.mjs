@@ -187,12 +187,27 @@ async function main() {
   page.setDefaultTimeout(20000);
   page.on('pageerror', (e) => pageErrors.push(String(e)));
   page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resource/.test(m.text())) pageErrors.push(m.text()); });
-  // every text drawn on a canvas, to check that no symbol shows a literal underscore ("C_Γ")
+  // The previous front-end (one global `state`) under this one's names, so that the same test run
+  // against it (GAITSYNTH_WEB_KEEP_GOING=1, GAITSYNTH_SOURCE=<older tree>) fails on the bugs and not
+  // on the renaming. Inert for this front-end.
+  await page.addInitScript(() => {
+    let g;
+    Object.defineProperty(window, 'gaitsynth', { configurable: true, get: () => g, set: (v) => {
+      g = v;
+      if (v && v.state && !v.gait) {
+        const s = v.state;
+        v.gait = { get shown() { return s.shown; } };
+        v.progress = { get focused() { return s.focused; }, traces: s.traces };
+        v.store = { timeline: s.timeline };
+      }
+    } });
+  });
+  // every text with an underscore drawn on a canvas, to check that no symbol shows one ("C_Γ")
   await page.addInitScript(() => {
     window.__canvasTexts = new Set();
     const fill = CanvasRenderingContext2D.prototype.fillText;
     CanvasRenderingContext2D.prototype.fillText = function (text, ...rest) {
-      if (window.__canvasTexts.size < 5000) window.__canvasTexts.add(String(text));
+      if (String(text).includes('_') && window.__canvasTexts.size < 100) window.__canvasTexts.add(String(text));
       return fill.call(this, text, ...rest);
     };
   });

@@ -186,7 +186,7 @@ async function openJob(id, point = null) {
   let doc = store.get(id);
   try {
     // the list's entries leave out the convergence history: the job's own document has it
-    const whole = doc && FINISHED.has(doc.status) && (doc.status !== 'succeeded' || doc.kind === 'sweep' ||
+    const whole = doc && FINISHED.has(doc.status) && (doc.status !== 'succeeded' ||
       (doc.result_summary && doc.result_summary.convergence));
     if (!whole) doc = await api.job(id);
   } catch (e) {
