@@ -241,7 +241,8 @@ std::vector<std::uint8_t> render_gif(const nlohmann::json& trajectory, const Ren
 // --- plots -------------------------------------------------------------------------------------------
 
 const std::vector<std::string>& plot_names() {
-  static const std::vector<std::string> names{"torque-velocity", "normal-forces", "joints", "alpha", "criterion-speed"};
+  static const std::vector<std::string> names{"torque-velocity", "normal-forces", "joints", "alpha", "torque-time",
+                                              "criterion-speed"};
   return names;
 }
 
@@ -274,6 +275,7 @@ Chart make_chart(std::string_view name, const nlohmann::json& document, const Re
   if (name == "torque-velocity") return torque_velocity_chart(scene, drawn_limits(scene, options, name));
   if (name == "normal-forces") return normal_forces_chart(scene, drawn_limits(scene, options, name));
   if (name == "joints") return joints_chart(scene);
+  if (name == "torque-time") return torque_time_chart(scene, drawn_limits(scene, options, name));
   return alpha_chart(scene);
 }
 

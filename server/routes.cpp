@@ -68,7 +68,7 @@ const std::vector<Route>& routes() {
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kPlot, "GET", "/v1/jobs/{id}/plots/{name}.png", R"(/v1/jobs/([^/]+)/plots/([^/]+)\.png)",
        "getJobPlot",
-       "A plot of the paper: torque-velocity, normal-forces, joints, alpha; criterion-speed for sweeps", true,
+       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       // URDF in and out (docs/urdf.md); the import's body is XML, so it has no JSON request schema
       {RouteId::kImportRobot, "POST", "/v1/robots/import", R"(/v1/robots/import)", "importRobot",
@@ -81,6 +81,10 @@ const std::vector<Route>& routes() {
       {RouteId::kJobUrdf, "GET", "/v1/jobs/{id}/model.urdf", R"(/v1/jobs/([^/]+)/model\.urdf)", "getJobUrdf",
        "The robot and limits a job was submitted with, as a URDF", true, "application/xml", "", "",
        {200, 304, 401, 404}, {}},
+      {RouteId::kLimits, "GET", "/v1/limits", R"(/v1/limits)", "getLimits",
+       "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
+       "default and range of every robot and limits field (gaitsynth.server_limits/1)",
+       true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
   };
   return table;
 }

@@ -13,6 +13,7 @@ enum class RouteId {
   kCreateJob, kListJobs, kCreateSweep, kGetJob, kDeleteJob, kCancelJob, kEvents,
   kResult, kTrajectory, kAnimation, kFrame, kPlot,
   kImportRobot, kRobotUrdf, kJobUrdf,  // server/urdf_routes.cpp
+  kLimits,
 };
 
 struct QueryParameter {
