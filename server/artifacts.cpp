@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <set>
 
 #include "engine/io/documents.hpp"
 #include "server/http_util.hpp"
+#include "server/log.hpp"
 
 #ifdef GAITSYNTH_HAS_RENDER
 #include "render/render.hpp"
@@ -103,14 +105,21 @@ render::RenderOptions render_options(const io::StoredGait& gait, const ImageQuer
   return o;
 }
 
-// Runs a render call, turning its validation errors into 400s naming the field.
+// Runs a render call. Its validation errors about what the request chose (image size, frame,
+// plot name, how many frames) are 400s naming the field; any other means the server's own
+// documents failed the renderer's checks (a trajectory the server sampled, a stored result):
+// an internal inconsistency, never the client's fault, so 500 with a log line.
 template <class F>
 std::string rendered(F&& draw) {
   try {
     const std::vector<std::uint8_t> bytes = draw();
     return std::string(bytes.begin(), bytes.end());
   } catch (const render::FieldError& e) {
-    throw bad_field(e.field(), e.what());
+    static const std::set<std::string> kRequestFields = {"width", "height", "frame", "frames", "plot", "half_steps", "dt"};
+    if (kRequestFields.count(e.field())) throw bad_field(e.field(), e.what());
+    log_event(spdlog::level::err, "internal_inconsistency", {{"where", "render"}, {"field", e.field()}, {"what", e.what()}});
+    throw ApiError(500, "internal_inconsistency",
+                   "the server's own data failed the renderer's checks; this is a bug of the server, not of the request");
   }
 }
 #endif

@@ -28,8 +28,9 @@ struct ServerConfig {
   int queue_length = 64;          // jobs waiting for a worker before 503
   std::string token;              // bearer token required on /v1/* and /metrics when set
   std::string log_level = "info";
-  int http_threads = 16;          // connection handlers (one per open connection)
+  int http_threads = 16;          // connection handlers kept ready; more start on demand
   int max_connections = 256;      // open + waiting connections before new ones get 503
+  int max_client_connections = 64;  // of those, from one peer address (0: no limit)
   int max_streams = 8;            // concurrent SSE streams (each holds an HTTP thread)
   double stream_timeout_s = 300;  // an SSE stream ends after this long
   double read_timeout_s = 10;     // per read of a request (headers and body)

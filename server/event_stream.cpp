@@ -38,6 +38,7 @@ void EventStreams::open(const std::string& id, httplib::Response& res) {
   st->deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.stream_timeout_s));
   st->last_write = Clock::now();
+  current_request().long_lived = true;  // written for up to --stream-timeout
   res.set_header("Cache-Control", "no-store");
   res.set_header("X-Accel-Buffering", "no");
   res.set_chunked_content_provider(

@@ -30,7 +30,7 @@ void send_problem(const httplib::Request& req, httplib::Response& res, const Api
   res.status = e.status();
   for (const auto& [k, v] : e.headers) res.set_header(k, v);
   if (e.retry_after_s > 0) res.set_header("Retry-After", std::to_string(e.retry_after_s));
-  res.set_content(problem_json(e.status(), e.code(), e.what(), e.field(), printable_path(req.path)), kProblemContentType);
+  res.set_content(problem_json(e.status(), e.code(), e.detail(), e.field(), printable_path(req.path)), kProblemContentType);
 }
 
 ApiError to_api_error(const JobError& e) {

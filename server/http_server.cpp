@@ -186,12 +186,19 @@ void HttpServer::Impl::check_request(const Request& req) const {
                      "the request body of " + text + " bytes exceeds the limit of " + std::to_string(config.max_body_bytes) +
                          " bytes (--max-body)");
   }
+  // no Content-Length and no Transfer-Encoding: the body is empty (RFC 9112 §6.3); 0.11.4
+  // would read until the connection closes
+  if (!req.has_header("Content-Length")) current_request().no_body = true;
   if (length > 0 && (req.method == "GET" || req.method == "HEAD"))
     throw ApiError(400, "unexpected_body", req.method + " requests take no body");
   const Route* route = current_request().route;
   if (route && *route->request_schema && length > 0) {
-    const std::string type = lowercase(req.get_header_value("Content-Type"));
-    if (type.rfind("application/json", 0) != 0)
+    // the media type exactly (RFC 9110 §8.3.1: type/subtype, then optional ";" parameters)
+    std::string type = lowercase(req.get_header_value("Content-Type"));
+    type = type.substr(0, type.find(';'));
+    while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
+    while (!type.empty() && (type.front() == ' ' || type.front() == '\t')) type.erase(0, 1);
+    if (type != "application/json")
       throw ApiError(415, "unsupported_media_type",
                      "the body must be application/json, got " + quoted_excerpt(req.get_header_value("Content-Type")));
   }
@@ -199,11 +206,14 @@ void HttpServer::Impl::check_request(const Request& req) const {
 
 bool HttpServer::Impl::authorized(const Request& req) const {
   const std::string header = req.get_header_value("Authorization");
-  static const std::string prefix = "Bearer ";
-  if (header.size() != prefix.size() + config.token.size() || header.compare(0, prefix.size(), prefix) != 0) return false;
+  // the scheme is case-insensitive, then one or more spaces (RFC 9110 §11.1, §11.4)
+  if (header.size() < 7 || lowercase(header.substr(0, 6)) != "bearer" || header[6] != ' ') return false;
+  std::size_t start = 6;
+  while (start < header.size() && header[start] == ' ') ++start;
+  if (header.size() - start != config.token.size()) return false;
   unsigned char diff = 0;  // constant time in the token's length
   for (std::size_t i = 0; i < config.token.size(); ++i)
-    diff |= static_cast<unsigned char>(header[prefix.size() + i] ^ config.token[i]);
+    diff |= static_cast<unsigned char>(header[start + i] ^ config.token[i]);
   return diff == 0;
 }
 
@@ -255,8 +265,12 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     case RouteId::kIndex: return static_files.serve(req, res, true);
     case RouteId::kHealth: {
       const bool down = stopping || jobs.stopping();
-      send_json(res, down ? 503 : 200,
-                {{"status", down ? "stopping" : "ok"},
+      const std::string store_problem = storage.health_problem();
+      json store = {{"status", store_problem.empty() ? "ok" : "error"}};
+      if (!store_problem.empty()) store["error"] = store_problem;
+      send_json(res, down || !store_problem.empty() ? 503 : 200,
+                {{"status", down ? "stopping" : store_problem.empty() ? "ok" : "store_error"},
+                 {"store", std::move(store)},
                  {"schema_version", storage.schema_version()},
                  {"workers", config.workers},
                  {"busy_workers", jobs.busy_workers()},

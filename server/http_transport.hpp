@@ -9,6 +9,7 @@
 // for (http_transport.cpp refuses to compile against another one).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 
 #include "server/config.hpp"
@@ -21,6 +22,7 @@
 namespace gaitsynth::server {
 
 struct Route;
+class ConnectionPool;
 using Clock = std::chrono::steady_clock;
 
 // What the connection loop and the handlers of one request share: they run on the same thread.
@@ -29,6 +31,8 @@ struct RequestContext {
   const Route* route = nullptr;
   bool routed = false;       // reached the pre-routing check (else the request did not parse)
   bool close_after = false;  // answered without reading the body: the connection must close
+  bool long_lived = false;   // an event stream: no total time for writing the response
+  bool no_body = false;      // the headers announce no body: reading it ends at once, empty
 };
 
 // The request served by the calling HTTP thread.
@@ -59,6 +63,7 @@ class GuardedServer final : public httplib::Server {
 
   const ServerConfig& config_;
   Metrics& metrics_;
+  std::atomic<ConnectionPool*> pool_{nullptr};  // set when listening starts
 };
 
 }  // namespace gaitsynth::server

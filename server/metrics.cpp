@@ -122,6 +122,8 @@ std::string Metrics::exposition() const {
         connections_open.load());
   gauge("gaitsynth_http_connections_rejected_total", "counter", "Connections answered 503 at --max-connections.",
         connections_rejected.load());
+  gauge("gaitsynth_http_connections_evicted_total", "counter",
+        "Idle keep-alive connections closed to make room at --max-connections.", connections_evicted.load());
   gauge("gaitsynth_sse_streams_open", "gauge", "Open /events streams.", streams_open.load());
   gauge("gaitsynth_sse_streams_rejected_total", "counter", "/events requests refused at --max-streams.",
         streams_rejected.load());

@@ -40,6 +40,7 @@ class Metrics {
 
   std::atomic<long> connections_open{0};
   std::atomic<long> connections_rejected{0};
+  std::atomic<long> connections_evicted{0};
   std::atomic<long> streams_open{0};
   std::atomic<long> streams_rejected{0};
   std::atomic<long> jobs_recovered{0};

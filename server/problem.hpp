@@ -16,9 +16,11 @@ class ApiError : public std::runtime_error {
  public:
   // `detail` is the human-readable explanation; it should start with the field when there is one.
   ApiError(int status, std::string code, const std::string& detail, std::string field = "")
-      : std::runtime_error(detail), status_(status), code_(std::move(code)), field_(std::move(field)) {}
+      : std::runtime_error(detail), status_(status), code_(std::move(code)), detail_(detail), field_(std::move(field)) {}
 
   int status() const { return status_; }
+  // what(), whole even when it holds a NUL (echoed client text), where what() would end.
+  const std::string& detail() const { return detail_; }
   const std::string& code() const { return code_; }
   const std::string& field() const { return field_; }
 
@@ -30,6 +32,7 @@ class ApiError : public std::runtime_error {
  private:
   int status_;
   std::string code_;
+  std::string detail_;
   std::string field_;
 };
 

@@ -242,7 +242,7 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
       out.warm_start = it->get<std::string>();
     }
   } catch (const io::DocumentError& e) {
-    throw ApiError(400, "invalid_field", e.what(), e.path());
+    throw ApiError(400, "invalid_field", e.text(), e.path());
   }
 
   // what only the engine knows (robot able to reach the ground, ...)

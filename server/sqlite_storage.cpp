@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "server/http_util.hpp"
+#include "server/log.hpp"
 #include "server/storage.hpp"
 
 namespace gaitsynth::server {
@@ -161,7 +162,14 @@ class SqliteStorage final : public Storage {
     if (ec) throw std::runtime_error("cannot create the data directory " + data_dir + ": " + ec.message());
     lock_data_dir(data_dir);
     path_ = (std::filesystem::path(data_dir) / "gaitsynth.db").string();
+    // SQLite takes a 0-byte file for a new database; it may as well be one cut short by accident
+    if (std::filesystem::exists(path_, ec) && std::filesystem::file_size(path_, ec) == 0 && !ec)
+      log_event(spdlog::level::warn, "store_empty_file",
+                {{"path", path_},
+                 {"advice", "the database file exists but is empty (0 bytes): starting with an empty store; "
+                            "if it held jobs, stop and restore it from a backup"}});
     writer_ = open_connection(path_, false);
+    check_integrity();
     exec(writer_, "PRAGMA journal_mode = WAL");
     exec(writer_, "PRAGMA synchronous = NORMAL");  // WAL: a crash of the process loses nothing committed
     migrate();
@@ -324,6 +332,17 @@ class SqliteStorage final : public Storage {
     return StoredResult{s.text(0), s.text(1)};
   }
 
+  std::string health_problem() override {
+    try {
+      Reader r(*this);
+      Statement s(r.db, "SELECT seq FROM jobs ORDER BY seq DESC LIMIT 1");
+      s.step();
+      return "";
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+  }
+
   std::map<JobStatus, long> count_by_status() override {
     Reader r(*this);
     Statement s(r.db, "SELECT status, COUNT(*) FROM jobs GROUP BY status");
@@ -364,6 +383,25 @@ class SqliteStorage final : public Storage {
     if (lock_fd_ < 0) throw std::runtime_error("cannot open " + lock_path + ": " + std::strerror(errno));
     if (flock(lock_fd_, LOCK_EX | LOCK_NB) != 0)
       throw std::runtime_error("the data directory " + data_dir + " is in use by another gaitsynth serve");
+  }
+
+  // A damaged file would start "fine" and fail on the first listing or submission: refuse it
+  // with the reason instead. quick_check reads every page but skips the index cross-checks.
+  void check_integrity() {
+    std::string problems;
+    try {
+      Statement s(writer_, "PRAGMA quick_check(5)");
+      while (s.step()) {
+        const std::string line = s.text(0);
+        if (line == "ok") continue;
+        problems += (problems.empty() ? "" : "; ") + line;
+      }
+    } catch (const std::exception& e) {  // e.g. "file is not a database"
+      problems = e.what();
+    }
+    if (!problems.empty())
+      throw std::runtime_error("the database " + path_ + " is damaged (PRAGMA quick_check: " + problems +
+                               "); restore it from a backup, or move it away to start with an empty store");
   }
 
   void migrate() {

@@ -64,6 +64,13 @@ void StaticFiles::serve(const httplib::Request& req, httplib::Response& res, boo
   std::filesystem::path file = root / rel;
   std::error_code ec;
   if (safe && std::filesystem::is_directory(file, ec)) file /= "index.html";
+  // a symbolic link inside the web directory may point out of it: serve only what resolves inside
+  if (safe && !web_dir_.empty()) {
+    const std::filesystem::path real_root = std::filesystem::canonical(root, ec);
+    const std::filesystem::path real_file = ec ? std::filesystem::path() : std::filesystem::canonical(file, ec);
+    const auto rel_to_root = real_file.lexically_relative(real_root);
+    safe = !ec && !rel_to_root.empty() && *rel_to_root.begin() != "..";
+  }
   if (!safe || web_dir_.empty() || !std::filesystem::is_regular_file(file, ec)) {
     if (index) {  // no front-end installed: say what runs here
       res.set_header("Cache-Control", "no-cache");

@@ -1,7 +1,8 @@
 // The front-end's files under --web. Served by our own code rather than cpp-httplib's mount
-// point: 0.11.4's mount point follows symbolic links and sends no ETag, and it answers errors in
-// its own format; here a path is plain segments only (no dot files, no ".."), bodies carry a strong
-// ETag, and every miss is a problem document.
+// point: 0.11.4's mount point follows symbolic links out of the directory and sends no ETag, and
+// it answers errors in its own format; here a path is plain segments only (no dot files, no ".."),
+// what it resolves to (symbolic links followed) must lie inside the directory, bodies carry a
+// strong ETag, and every miss is a problem document.
 #pragma once
 
 #include <string>

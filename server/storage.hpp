@@ -69,10 +69,14 @@ class Storage {
   virtual std::map<JobStatus, long> count_by_status() = 0;
 
   virtual int schema_version() const = 0;
+
+  // The store's state for /healthz: empty when it answers reads, else what is wrong.
+  virtual std::string health_problem() { return ""; }
 };
 
 // Opens (creating if needed) `<data_dir>/gaitsynth.db`. Throws std::runtime_error with the reason
-// (unwritable directory, a database from a newer gaitsynth, corrupt file...).
+// (unwritable directory, a database from a newer gaitsynth, a file that fails PRAGMA quick_check
+// or is no database...). An existing file of 0 bytes is taken as a new store, with a warning.
 std::unique_ptr<Storage> open_sqlite_storage(const std::string& data_dir);
 
 // The schema version this build writes (PRAGMA user_version).

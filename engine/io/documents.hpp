@@ -23,10 +23,14 @@ using json = nlohmann::json;
 class DocumentError : public std::runtime_error {
  public:
   DocumentError(std::string path, const std::string& message)
-      : std::runtime_error(path.empty() ? message : path + ": " + message), path_(std::move(path)) {}
+      : std::runtime_error(path.empty() ? message : path + ": " + message),
+        text_(path.empty() ? message : path + ": " + message), path_(std::move(path)) {}
   const std::string& path() const { return path_; }
+  // what(), whole: a path may hold a NUL (a JSON key "speed\u0000"), where what() would end.
+  const std::string& text() const { return text_; }
 
  private:
+  std::string text_;
   std::string path_;
 };
 

@@ -136,6 +136,8 @@ class ServerProcess {
                                      "--port-file", port_file.string(), "--data", data_dir_.string(),
                                      "--log-level", "warn", "--shutdown", "cancel", "--max-multistart", "64"};
     args.insert(args.end(), extra_args_.begin(), extra_args_.end());
+    // another build of the server (e.g. an older one, for before/after figures of tests/server/test_abuse.cpp)
+    if (const char* other = std::getenv("GAITSYNTH_TEST_SERVER_BINARY"); other && *other) args[0] = other;
     const std::string log_path = (dir_.path() / "server.log").string();
     pid_ = ::fork();
     if (pid_ < 0) throw std::runtime_error("fork failed");

@@ -239,45 +239,63 @@ TEST_F(BadInput, FramingIsCheckedBeforeTheBodyIsRead) {
   EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
 
-TEST(BadInputLimits, ConnectionsOverTheLimitGet503AndAreClosed) {
-  ServerProcess server({"--http-threads", "2", "--max-streams", "1", "--max-connections", "4", "--keep-alive-timeout", "3"});
-  // six idle connections: two are served (waiting for a request), two wait for a thread, the rest are refused
-  std::vector<int> fds;
-  for (int i = 0; i < 6; ++i) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_port = htons(static_cast<uint16_t>(server.port()));
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-    fds.push_back(fd);
-    std::this_thread::sleep_for(50ms);
-  }
-  // the refusals come at once; wait for them (a loaded machine may take a moment to accept)
-  std::vector<std::string> received(fds.size());
+namespace {
+
+int connect_loopback(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  return fd;
+}
+
+// Reads what each socket has until `done` holds or 5 s pass; `closed[i]` when the server closed it.
+void collect(const std::vector<int>& fds, std::vector<std::string>& received, std::vector<bool>& closed,
+             const std::function<bool()>& done) {
   const auto until = std::chrono::steady_clock::now() + 5s;
-  int refused = 0;
-  while (refused < 2 && std::chrono::steady_clock::now() < until) {
-    refused = 0;
+  while (!done() && std::chrono::steady_clock::now() < until) {
     for (std::size_t i = 0; i < fds.size(); ++i) {
       char buf[512];
       const ssize_t n = ::recv(fds[i], buf, sizeof buf, MSG_DONTWAIT);
       if (n > 0) received[i].append(buf, static_cast<std::size_t>(n));
-      refused += received[i].rfind("HTTP/1.1 503", 0) == 0;
+      if (n == 0) closed[i] = true;
     }
     std::this_thread::sleep_for(20ms);
   }
-  for (std::size_t i = 0; i < fds.size(); ++i) {
-    if (i >= 4) {
-      EXPECT_EQ(received[i].rfind("HTTP/1.1 503", 0), 0u) << i << ": " << received[i];
-      EXPECT_NE(received[i].find("Retry-After: 1"), std::string::npos);
-    } else {
-      EXPECT_TRUE(received[i].empty()) << i << ": " << received[i];
-    }
-    ::close(fds[i]);
+}
+
+}  // namespace
+
+TEST(BadInputLimits, IdleConnectionsMakeRoomAndBusyOnesGet503) {
+  ServerProcess server({"--http-threads", "2", "--max-streams", "1", "--max-connections", "4", "--keep-alive-timeout", "30"});
+  // six idle connections (no request yet): the two oldest are closed to make room for the last two
+  std::vector<int> fds;
+  for (int i = 0; i < 6; ++i) {
+    fds.push_back(connect_loopback(server.port()));
+    std::this_thread::sleep_for(50ms);
   }
-  EXPECT_EQ(refused, 2);
-  // once the idle connections are gone (the server notices within 0.1 s each), it serves again
+  std::vector<std::string> received(fds.size());
+  std::vector<bool> closed(fds.size(), false);
+  collect(fds, received, closed, [&] { return closed[0] && closed[1]; });
+  for (std::size_t i = 0; i < fds.size(); ++i) {
+    EXPECT_TRUE(received[i].empty()) << i << ": " << received[i];
+    EXPECT_EQ(closed[i], i < 2) << i;
+  }
+  // the four left are in the middle of a request: none is idle, so a fifth connection gets 503
+  for (std::size_t i = 2; i < fds.size(); ++i) ASSERT_EQ(::send(fds[i], "GET /healthz HT", 15, MSG_NOSIGNAL), 15);
+  std::this_thread::sleep_for(100ms);
+  fds.push_back(connect_loopback(server.port()));
+  received.emplace_back();
+  closed.push_back(false);
+  collect(fds, received, closed, [&] { return received.back().rfind("HTTP/1.1 503", 0) == 0 && closed.back(); });
+  EXPECT_EQ(received.back().rfind("HTTP/1.1 503", 0), 0u) << received.back();
+  EXPECT_NE(received.back().find("Retry-After: 1"), std::string::npos);
+  EXPECT_TRUE(closed.back());
+  for (std::size_t i = 2; i + 1 < fds.size(); ++i) EXPECT_FALSE(closed[i]) << i;
+  for (int fd : fds) ::close(fd);
+  // once the connections are gone, it serves again
   auto c = server.client();
   int status = 0;
   for (int i = 0; i < 100 && status != 200; ++i, std::this_thread::sleep_for(20ms)) {
