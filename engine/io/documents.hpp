@@ -5,6 +5,7 @@
 #pragma once
 
 #include <stdexcept>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -50,6 +51,13 @@ Robot robot_from_json(const json& doc, const Robot& base, const std::string& whe
 json limits_to_json(const Limits& limits);
 Limits limits_from_json(const json& doc, const Limits& base, const std::string& where = "limits");
 
+// The names of the solver's enums in documents ("optimal", "slsqp", …); parse_* return nullopt for
+// an unknown name.
+const char* status_name(OptimizeStatus status);
+std::optional<OptimizeStatus> parse_status(const std::string& name);
+const char* algorithm_name(Algorithm algorithm);
+std::optional<Algorithm> parse_algorithm(const std::string& name);
+
 json parameters_to_json(const Parameters& p);
 Parameters parameters_from_json(const json& doc, const std::string& where = "parameters");
 
@@ -57,12 +65,17 @@ using gaitsynth::kConstraintTolerance;
 
 // [{"name", "level", "value", "satisfied"}...] per constraint group (value = max over its rows).
 json constraints_to_json(const GaitEvaluator& evaluator, const Evaluation& evaluation);
-bool all_satisfied(const GaitEvaluator& evaluator, const Evaluation& evaluation);
 
 // `gaitsynth evaluate` output: criterion, durations, defined, feasible, constraints.
 json evaluation_to_json(const GaitEvaluator& evaluator, const Parameters& p, const Evaluation& evaluation);
 
 json trajectory_to_json(const Trajectory& trajectory, const Robot& robot);
+// The first line of the CSV: schema version and units (docs/api.md, "Trajectory CSV").
+inline constexpr const char* kTrajectoryCsvComment =
+    "# gaitsynth.trajectory/1 csv; SI units: t s; positions m; velocities m/s; accelerations m/s^2; "
+    "angles rad; angular velocities and joint rates rad/s; angular accelerations rad/s^2; torques N m; "
+    "reactions N; columns: docs/api.md (Trajectory CSV)";
+// The comment line, the column header, then one row per sample.
 std::string trajectory_to_csv(const Trajectory& trajectory);
 
 json solver_to_json(const SolverOptions& solver);

@@ -210,9 +210,20 @@ TEST(ParametersDocument, EveryBadInputNamesItsField) {
 
 // ---- solver ------------------------------------------------------------------------------------------
 
+TEST(SolverDocument, StatusAndAlgorithmNamesRoundTrip) {
+  for (OptimizeStatus s : {OptimizeStatus::kOptimal, OptimizeStatus::kFeasibleNotConverged, OptimizeStatus::kInfeasible,
+                           OptimizeStatus::kUndefined, OptimizeStatus::kCancelled, OptimizeStatus::kTimeLimit})
+    EXPECT_EQ(parse_status(status_name(s)), s) << status_name(s);
+  EXPECT_STREQ(status_name(OptimizeStatus::kFeasibleNotConverged), "feasible_not_converged");
+  EXPECT_EQ(parse_status("finished"), std::nullopt);
+  EXPECT_EQ(parse_algorithm(algorithm_name(Algorithm::kAuglag)), Algorithm::kAuglag);
+  EXPECT_STREQ(algorithm_name(Algorithm::kSlsqp), "slsqp");
+  EXPECT_EQ(parse_algorithm("bfgs"), std::nullopt);
+}
+
 TEST(SolverDocument, RoundTrips) {
   SolverOptions s;
-  s.algorithm = "auglag";
+  s.algorithm = Algorithm::kAuglag;
   s.max_iterations = 123;
   s.time_limit_s = 12.5;
   s.multistart = 3;
@@ -273,8 +284,8 @@ TEST(ResultDocument, RoundTrips) {
   result.criterion = e.criterion;
   result.ss_duration = e.ss_duration;
   result.ds_duration = e.ds_duration;
-  result.status = "infeasible";
-  result.algorithm = "slsqp";
+  result.status = OptimizeStatus::kInfeasible;
+  result.algorithm = Algorithm::kSlsqp;
   result.iterations = 17;
   result.evaluations = 321;
   result.elapsed_s = 0.25;
@@ -423,7 +434,13 @@ TEST_F(TrajectoryDocument, CsvHasAHeaderAndOneLinePerSample) {
   std::string line;
   std::vector<std::string> lines;
   while (std::getline(in, line)) lines.push_back(line);
-  ASSERT_EQ(lines.size(), t.samples.size() + 1);
+  ASSERT_EQ(lines.size(), t.samples.size() + 2);
+  // the comment line: schema version and units, no comma to shift a naive reader's columns
+  EXPECT_THAT(lines[0], ::testing::StartsWith("# gaitsynth.trajectory/1 csv;"));
+  for (const char* unit : {"t s", "positions m", "torques N m", "reactions N", "rad/s"})
+    EXPECT_THAT(lines[0], HasSubstr(unit));
+  EXPECT_EQ(lines[0].find(','), std::string::npos);
+  lines.erase(lines.begin());
   auto columns = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
   const auto header = columns(lines[0]);
   // t, support, 3 vectors, 3×5 link values, 6 points, 4×4 joint values, 2 reactions, 5 q

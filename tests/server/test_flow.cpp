@@ -2,7 +2,9 @@
 // trajectory (JSON and CSV) → cancel another → delete; events, warm starts, sweeps, paging,
 // ETags, images, the token, static files.
 #include <atomic>
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 #include "tests/server/server_process.hpp"
 
@@ -101,8 +103,9 @@ TEST(ServerFlow, SubmitProgressResultTrajectoryCancelDelete) {
   res = c.Get(("/v1/jobs/" + id + "/trajectory?half_steps=1&dt=0.02&format=csv").c_str());
   ASSERT_EQ(res->status, 200);
   EXPECT_EQ(res->get_header_value("Content-Type"), "text/csv; charset=utf-8");
-  EXPECT_EQ(res->body.rfind("t,support,hip_x,hip_y", 0), 0u);
-  EXPECT_EQ(count_lines(res->body), coarse["samples"].size() + 1);
+  EXPECT_EQ(res->body.rfind("# gaitsynth.trajectory/1 csv;", 0), 0u);  // schema and units, then the header
+  EXPECT_EQ(res->body.find("\nt,support,hip_x,hip_y"), res->body.find('\n'));
+  EXPECT_EQ(count_lines(res->body), coarse["samples"].size() + 2);
   EXPECT_NE(res->get_header_value("ETag"), traj_etag);
 
   // the job document of a finished job is served with an ETag too
@@ -352,8 +355,15 @@ TEST(ServerFlow, RobotHealthMetricsAndIndex) {
 
   const std::string id = submit(c, quick_job())["id"];
   wait_for(c, id, {"succeeded", "failed"});
-  res = c.Get("/metrics");
-  ASSERT_EQ(res->status, 200);
+  // the job's metrics are counted just after its final state is stored: poll until they show
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    res = c.Get("/metrics");
+    ASSERT_EQ(res->status, 200);
+    if (res->body.find("gaitsynth_jobs{status=\"succeeded\"} 1") != std::string::npos &&
+        res->body.find("kind=\"optimize\",le=\"+Inf\"} 1") != std::string::npos)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   EXPECT_EQ(res->get_header_value("Content-Type").rfind("text/plain; version=0.0.4", 0), 0u);
   for (const char* needle :
        {"gaitsynth_http_requests_total{route=\"/v1/jobs\",method=\"POST\",status=\"202\"} 1",
