@@ -1,7 +1,10 @@
 #include "server/artifacts.hpp"
 
+#include <malloc.h>
+
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <set>
 
 #include "engine/io/documents.hpp"
@@ -81,6 +84,12 @@ json parse_stored(const StoredResult& stored) {
   return doc;
 }
 
+double thread_cpu_s() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 std::string point_key(const std::optional<int>& point) { return point ? std::to_string(*point) : "-"; }
 
 Trajectory sample(const io::StoredGait& gait, int half_steps, double dt, const RequestLimits& limits) {
@@ -128,7 +137,7 @@ std::string rendered(F&& draw) {
 
 // --- render threads --------------------------------------------------------------------------
 
-RenderPool::RenderPool(int threads, int max_waiting) : max_waiting_(max_waiting) {
+RenderPool::RenderPool(int threads, int max_waiting, Metrics* metrics) : max_waiting_(max_waiting), metrics_(metrics) {
   for (int i = 0; i < threads; ++i)
     threads_.emplace_back([this] {
       while (true) {
@@ -163,7 +172,12 @@ std::string RenderPool::run(std::function<std::string()> task) {
       e.retry_after_s = 2;
       throw e;
     }
-    std::packaged_task<std::string()> packaged(std::move(task));
+    std::packaged_task<std::string()> packaged([this, task = std::move(task)] {
+      const double cpu = thread_cpu_s();
+      std::string out = task();
+      if (metrics_) metrics_->artifact_cpu("render", thread_cpu_s() - cpu);
+      return out;
+    });
     future = packaged.get_future();
     tasks_.push_back(std::move(packaged));
   }
@@ -173,8 +187,9 @@ std::string RenderPool::run(std::function<std::string()> task) {
 
 // --- artefacts -------------------------------------------------------------------------------
 
-Artifacts::Artifacts(Storage& storage, const ServerConfig& config, ArtifactCache& cache)
-    : storage_(storage), config_(config), cache_(cache), renders_(config.render_threads, 4 * config.render_threads + 4) {}
+Artifacts::Artifacts(Storage& storage, const ServerConfig& config, ArtifactCache& cache, Metrics* metrics)
+    : storage_(storage), config_(config), cache_(cache), metrics_(metrics),
+      renders_(config.render_threads, 4 * config.render_threads + 4, metrics) {}
 
 bool Artifacts::images_available() {
 #ifdef GAITSYNTH_HAS_RENDER
@@ -200,12 +215,20 @@ std::shared_ptr<const CachedBody> Artifacts::trajectory(const JobRecord& job, co
   const StoredResult stored = require_result(storage_, job);
   const json doc = parse_stored(stored);
   const io::StoredGait gait = gait_of(doc, job, q.point);
-  return cache_.get_or_compute(key, [&] {
+  auto body = cache_.get_or_compute(key, [&] {
+    const double cpu = thread_cpu_s();
     const Trajectory traj = sample(gait, q.half_steps, q.dt, config_.limits);
-    if (q.csv) return body_of(io::trajectory_to_csv(traj), "text/csv; charset=utf-8");
-    return body_of(io::trajectory_to_json(traj, gait.request.robot).dump(-1, ' ', false, json::error_handler_t::replace),
-                   "application/json");
+    CachedBody out = q.csv ? body_of(io::trajectory_to_csv(traj), "text/csv; charset=utf-8")
+                           : body_of(io::trajectory_to_json(traj, gait.request.robot)
+                                         .dump(-1, ' ', false, json::error_handler_t::replace),
+                                     "application/json");
+    if (metrics_) metrics_->artifact_cpu("trajectory", thread_cpu_s() - cpu);
+    return out;
   });
+  // A large body leaves its much larger temporaries (samples, the JSON tree) freed but kept by
+  // the allocator; hand them back to the system.
+  if (body->body.size() > (4u << 20)) ::malloc_trim(0);
+  return body;
 }
 
 std::shared_ptr<const CachedBody> Artifacts::animation(const JobRecord& job, const ImageQuery& q) {

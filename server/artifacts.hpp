@@ -30,7 +30,8 @@ namespace gaitsynth::server {
 
 class RenderPool {
  public:
-  RenderPool(int threads, int max_waiting);
+  // `metrics`, when given, counts the CPU time of each drawing.
+  RenderPool(int threads, int max_waiting, Metrics* metrics = nullptr);
   ~RenderPool();
   // Runs `task` on a render thread and waits for it. Throws ApiError 503 when too many wait.
   std::string run(std::function<std::string()> task);
@@ -41,12 +42,14 @@ class RenderPool {
   std::deque<std::packaged_task<std::string()>> tasks_;
   std::vector<std::thread> threads_;
   int max_waiting_;
+  Metrics* metrics_;
   bool stop_ = false;
 };
 
 class Artifacts {
  public:
-  Artifacts(Storage& storage, const ServerConfig& config, ArtifactCache& cache);
+  // `metrics`, when given, counts the CPU time of sampling trajectories and drawing images.
+  Artifacts(Storage& storage, const ServerConfig& config, ArtifactCache& cache, Metrics* metrics = nullptr);
 
   static bool images_available();
 
@@ -62,6 +65,7 @@ class Artifacts {
   Storage& storage_;
   const ServerConfig& config_;
   ArtifactCache& cache_;
+  Metrics* metrics_;
   RenderPool renders_;
 };
 

@@ -70,6 +70,13 @@ void Metrics::http_request(const std::string& route, const std::string& method, 
   h->observe(seconds);
 }
 
+void Metrics::artifact_cpu(const std::string& kind, double cpu_seconds) {
+  std::lock_guard lock(mutex_);
+  auto& slot = artifact_cpu_[kind];
+  ++slot.first;
+  slot.second += cpu_seconds;
+}
+
 void Metrics::job_finished(const std::string& kind, const std::string& status, double seconds) {
   Histogram* h;
   {
@@ -112,6 +119,17 @@ std::string Metrics::exposition() const {
     out += "# TYPE gaitsynth_optimization_duration_seconds histogram\n";
     for (const auto& [kind, h] : job_seconds_)
       h->write(out, "gaitsynth_optimization_duration_seconds", "kind=\"" + kind + "\"");
+    out += "# HELP gaitsynth_artifact_cpu_seconds_total CPU time computing trajectories and drawing images, by kind.\n";
+    out += "# TYPE gaitsynth_artifact_cpu_seconds_total counter\n";
+    for (const auto& [kind, v] : artifact_cpu_) {
+      char sum[32];
+      std::snprintf(sum, sizeof sum, "%.6f", v.second);
+      out += "gaitsynth_artifact_cpu_seconds_total{kind=\"" + kind + "\"} " + sum + "\n";
+    }
+    out += "# HELP gaitsynth_artifacts_computed_total Trajectories and images computed (cache misses), by kind.\n";
+    out += "# TYPE gaitsynth_artifacts_computed_total counter\n";
+    for (const auto& [kind, v] : artifact_cpu_)
+      out += "gaitsynth_artifacts_computed_total{kind=\"" + kind + "\"} " + std::to_string(v.first) + "\n";
     collectors = collectors_;
   }
   const auto gauge = [&](const char* name, const char* type, const char* help, long v) {

@@ -37,6 +37,8 @@ class Metrics {
   void http_request(const std::string& route, const std::string& method, int status, double seconds);
   // One finished optimization job of `kind` ("optimize" or "sweep") that ran `seconds`.
   void job_finished(const std::string& kind, const std::string& status, double seconds);
+  // CPU time spent computing one artefact: kind "trajectory" (sampling and encoding) or "render".
+  void artifact_cpu(const std::string& kind, double cpu_seconds);
 
   std::atomic<long> connections_open{0};
   std::atomic<long> connections_rejected{0};
@@ -61,6 +63,7 @@ class Metrics {
   std::map<std::string, std::unique_ptr<Histogram>> job_seconds_;      // per kind
   std::map<std::pair<std::string, std::string>, long> jobs_finished_;  // kind, status
   std::vector<std::function<void(std::string&)>> collectors_;
+  std::map<std::string, std::pair<long, double>> artifact_cpu_;  // kind: computations, CPU seconds
 };
 
 // Escapes a label value (backslash, quote, newline).

@@ -1,5 +1,6 @@
 #include "server/service.hpp"
 
+#include <malloc.h>
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
@@ -74,11 +75,14 @@ int run_service(ServerConfig config) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
 
+  // A few malloc arenas, not eight per core: the HTTP threads start on demand, and each arena
+  // would keep the peak of its own large responses.
+  ::mallopt(M_ARENA_MAX, 4);
   const auto storage = open_sqlite_storage(config.data_dir);
   Metrics metrics;
   ArtifactCache cache(static_cast<std::size_t>(config.cache_bytes), metrics);
   JobManager jobs(*storage, config, metrics, cache);
-  Artifacts artifacts(*storage, config, cache);
+  Artifacts artifacts(*storage, config, cache, &metrics);
   HttpServer http(config, jobs, artifacts, metrics, *storage, cache);
   add_collectors(metrics, *storage, jobs, cache, config);
 

@@ -313,5 +313,49 @@ TEST(ServerAbuse, DamagedStoreIsRefusedAndAnEmptyFileIsReported) {
   EXPECT_EQ(emptied.stop(), 0);
 }
 
+// --- every artefact at every number of half steps -------------------------------------------------
+
+// Long trajectories once had time going backwards at half-step boundaries: the renderer refused
+// the server's own data and the server blamed the client. Every artefact must now be drawable at
+// every half_steps the server accepts, and /trajectory's time never going backwards.
+TEST(ServerAbuse, EveryArtefactAtEveryHalfStepCount) {
+  ServerProcess server;
+  auto c = server.client(120s);
+  const std::string id = finished_job(server);
+  const std::string sweep = submit(c, {{"speeds", {0.3, 0.4}}, {"solver", {{"time_limit_s", 0.15}}}}, "/v1/sweeps")["id"];
+  wait_for(c, sweep, {"succeeded"});
+  const auto get = [&](const std::string& path) {
+    auto res = c.Get(path.c_str());
+    EXPECT_TRUE(res) << path;
+    if (res) EXPECT_EQ(res->status, 200) << path << ": " << res->body;
+    return res ? res->body : std::string();
+  };
+  constexpr int kMaxHalfSteps = 20;      // the server's default --max-half-steps
+  constexpr int kMaxGifHalfSteps = 8;    // and --max-gif-half-steps
+  const std::string image = "width=64&height=48&dt=0.1";
+  for (int n = 1; n <= kMaxHalfSteps; ++n) {
+    const std::string hs = "half_steps=" + std::to_string(n);
+    for (const std::string& base : {"/v1/jobs/" + id + "/trajectory?" + hs, "/v1/jobs/" + sweep + "/trajectory?point=1&" + hs}) {
+      const json traj = json::parse(get(base), nullptr, false);
+      ASSERT_TRUE(traj.is_object()) << base;
+      const json& samples = traj["samples"];
+      ASSERT_GT(samples.size(), 2u) << base;
+      double previous = -1;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        const double t = samples[i]["t"].get<double>();
+        // never backwards (a phase's end and the next one's start share their instant)
+        ASSERT_GE(t, previous) << base << ": samples[" << i << "].t";
+        previous = t;
+      }
+    }
+    get("/v1/jobs/" + id + "/trajectory?format=csv&" + hs);
+    for (const char* plot : {"torque-velocity", "normal-forces", "joints", "alpha"})
+      get("/v1/jobs/" + id + "/plots/" + plot + ".png?" + hs + "&" + image);
+    get("/v1/jobs/" + id + "/frames/0.png?" + hs + "&" + image);
+    if (n <= kMaxGifHalfSteps) get("/v1/jobs/" + id + "/animation.gif?" + hs + "&" + image);
+  }
+  EXPECT_EQ(server.stop(), 0);
+}
+
 }  // namespace
 }  // namespace gaitsynth::server::test
