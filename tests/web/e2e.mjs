@@ -305,7 +305,9 @@ async function main() {
     }
     const [csv] = await Promise.all([page.waitForEvent('download'), page.click('#downloads a[data-download="csv"]')]);
     const lines = fs.readFileSync(await csv.path(), 'utf8').trim().split('\n');
-    check(lines.length > 10 && lines[0].includes(','), 'the CSV download is not a table');
+    // line 1: schema version and units (docs/api.md, Trajectory CSV); line 2: the column header
+    check(lines[0].startsWith('# gaitsynth.trajectory/1 csv;'), `the CSV download starts with ${lines[0].slice(0, 40)}`);
+    check(lines.length > 10 && lines[1].startsWith('t,support,'), 'the CSV download is not a table');
     const gifHref = await page.getAttribute('#downloads a[data-download="gif"]', 'href');
     check(!!gifHref, 'no GIF link');
     const gif = await fetch(`http://127.0.0.1:${port}${gifHref}`);
