@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.25)
 project(gaitsynth VERSION 0.1.0 LANGUAGES CXX)
 
 # One library target per layer, each depending only on the layers below it:
-#   engine (Eigen, NLopt)  <-  engine_io (JSON documents)  <-  render  <-  server  <-  gaitsynth (CLI)
+#   engine (Eigen, NLopt)  <-  engine_io (JSON documents)  <-  sim (MuJoCo)  <-  render  <-  server  <-  gaitsynth (CLI)
 # Sources are globbed per layer directory so each layer is "its folder".
 
 set(CMAKE_CXX_STANDARD 20)
@@ -36,6 +36,15 @@ target_link_libraries(gaitsynth_engine PUBLIC Eigen3::Eigen NLopt::nlopt Threads
 file(GLOB ENGINE_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/io/*.cpp)
 add_library(gaitsynth_engine_io STATIC ${ENGINE_IO_SOURCES})
 target_link_libraries(gaitsynth_engine_io PUBLIC gaitsynth_engine nlohmann_json::nlohmann_json)
+
+# --- sim: closed-loop simulation in MuJoCo (robot as MJCF, gait tracking, robustness) -------------
+file(GLOB SIM_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/sim/*.cpp)
+# Debian's mujocoConfig.cmake names a missing qhull include directory: find the library directly.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+add_library(gaitsynth_sim STATIC ${SIM_SOURCES})
+target_include_directories(gaitsynth_sim PUBLIC ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(gaitsynth_sim PUBLIC gaitsynth_engine_io ${MUJOCO_LIBRARY})
 
 # --- render: off-screen drawing and image encoding ---------------------------------------------
 file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/render/*.cpp)
@@ -75,7 +84,7 @@ if(NOT TARGET gaitsynth_server)
   list(FILTER APP_SOURCES EXCLUDE REGEX "serve_command\\.cpp$")
 endif()
 add_executable(gaitsynth ${APP_SOURCES})
-target_link_libraries(gaitsynth PRIVATE gaitsynth_engine_io CLI11::CLI11)
+target_link_libraries(gaitsynth PRIVATE gaitsynth_engine_io gaitsynth_sim CLI11::CLI11)
 foreach(layer render server)
   if(TARGET gaitsynth_${layer})
     target_link_libraries(gaitsynth PRIVATE gaitsynth_${layer})
@@ -87,12 +96,12 @@ endforeach()
 # --- tests: one GoogleTest executable per layer, mirroring the source tree -------------------------
 enable_testing()
 include(GoogleTest)
-foreach(area engine io render server)
+foreach(area engine io sim render server)
   file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${area}/*.cpp)
   if(TEST_SOURCES)
     add_executable(test_${area} ${TEST_SOURCES})
     target_link_libraries(test_${area} PRIVATE gaitsynth_engine_io GTest::gtest GTest::gtest_main GTest::gmock)
-    if(area STREQUAL "render" OR area STREQUAL "server")
+    if(area STREQUAL "render" OR area STREQUAL "server" OR area STREQUAL "sim")
       target_link_libraries(test_${area} PRIVATE gaitsynth_${area})
     endif()
     target_compile_definitions(test_${area} PRIVATE
@@ -116,7 +125,7 @@ endforeach()
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
 if(BENCH_SOURCES)
   add_executable(gaitsynth_bench ${BENCH_SOURCES})
-  target_link_libraries(gaitsynth_bench PRIVATE gaitsynth_engine_io benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(gaitsynth_bench PRIVATE gaitsynth_engine_io gaitsynth_sim benchmark::benchmark benchmark::benchmark_main)
   foreach(layer render server)
     if(TARGET gaitsynth_${layer})
       target_link_libraries(gaitsynth_bench PRIVATE gaitsynth_${layer})
