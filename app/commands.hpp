@@ -14,6 +14,7 @@ constexpr int kExitUsage = 2;
 using Action = std::function<int()>;
 
 void register_engine_commands(CLI::App& app, Action& action);   // robot, evaluate, optimize, sweep
+void register_sim_commands(CLI::App& app, Action& action);      // simulate, export
 #ifdef GAITSYNTH_HAS_RENDER
 void register_render_command(CLI::App& app, Action& action);    // render
 #endif

@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Action action;
   register_engine_commands(app, action);
+  register_sim_commands(app, action);
 #ifdef GAITSYNTH_HAS_RENDER
   register_render_command(app, action);
 #endif

@@ -1,0 +1,495 @@
+#include "sim/simulate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <numbers>
+#include <stdexcept>
+
+#include <mujoco/mujoco.h>
+
+namespace gaitsynth::sim {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// MuJoCo's default error handler exits the process: turn errors into exceptions, and keep its
+// warnings out of stderr (they are read from mjData::warning instead).
+void install_mujoco_handlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_error = [](const char* message) { throw std::runtime_error(std::string("MuJoCo: ") + message); };
+    mju_user_warning = [](const char*) {};
+  });
+}
+
+void check_range(double v, double lo, double hi, const char* field, const char* unit = "") {
+  if (!std::isfinite(v) || v < lo || v > hi)
+    throw io::DocumentError(field, "must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
+                                       (*unit ? std::string(" ") + unit : std::string()));
+}
+
+// Planned torques along a phase, interpolated linearly in α (SS, α decreasing) or in time (DS).
+std::array<double, 4> interpolate(const std::vector<PhaseTableRow>& rows, double key, bool by_alpha,
+                                  std::array<double, 2>* reaction2 = nullptr) {
+  auto k = [by_alpha](const PhaseTableRow& r) { return by_alpha ? -r.alpha : r.t; };  // increasing
+  const double x = by_alpha ? -key : key;
+  if (x <= k(rows.front())) {
+    if (reaction2) *reaction2 = rows.front().reaction2;
+    return rows.front().motor_torque;
+  }
+  if (x >= k(rows.back())) {
+    if (reaction2) *reaction2 = rows.back().reaction2;
+    return rows.back().motor_torque;
+  }
+  const auto it = std::upper_bound(rows.begin(), rows.end(), x, [&](double v, const PhaseTableRow& r) { return v < k(r); });
+  const PhaseTableRow& b = *it;
+  const PhaseTableRow& a = *(it - 1);
+  const double w = (x - k(a)) / (k(b) - k(a));
+  std::array<double, 4> out;
+  for (int j = 0; j < 4; ++j) out[j] = a.motor_torque[j] + w * (b.motor_torque[j] - a.motor_torque[j]);
+  if (reaction2)
+    for (int i = 0; i < 2; ++i) (*reaction2)[i] = a.reaction2[i] + w * (b.reaction2[i] - a.reaction2[i]);
+  return out;
+}
+
+// qpos slots of the engine's joint order (knee1, hip1, hip2, knee2) for leg 1 = a or b.
+std::array<int, 4> joint_slots(bool leg1_is_a) {
+  return leg1_is_a ? std::array<int, 4>{kKneeA, kHipA, kHipB, kKneeB} : std::array<int, 4>{kKneeB, kHipB, kHipA, kKneeA};
+}
+
+}  // namespace
+
+void validate(const SimulationSettings& s) {
+  if (s.half_steps < 1 || s.half_steps > 200) throw io::DocumentError("half_steps", "must be an integer in [1, 200]");
+  check_range(s.max_time, 0.01, 300, "max_time", "s");
+  check_range(s.timestep, 1e-5, 0.001, "timestep", "s");
+  check_range(s.ss_gains.kp, 0, 1e5, "gains.single_support.kp", "N m/rad");
+  check_range(s.ss_gains.kd, 0, 1e4, "gains.single_support.kd", "N m s/rad");
+  check_range(s.ds_gains.kp, 0, 1e5, "gains.double_support.kp", "N m/rad");
+  check_range(s.ds_gains.kd, 0, 1e4, "gains.double_support.kd", "N m s/rad");
+  const char* links[5] = {"mass_scale.torso", "mass_scale.a_femur", "mass_scale.b_femur", "mass_scale.a_tibia",
+                          "mass_scale.b_tibia"};
+  for (int i = 0; i < 5; ++i) check_range(s.plant.mass_scale[i], 0.1, 10, links[i]);
+  check_range(s.plant.torso_mass_add, 0, 100, "torso_mass_add", "kg");
+  if (s.plant.friction_coefficient >= 0 || !std::isfinite(s.plant.friction_coefficient))
+    check_range(s.plant.friction_coefficient, 0.01, 10, "friction");
+  check_range(s.plant.slope, -0.3, 0.3, "slope", "rad");
+  check_range(s.initial_alpha_dot_error, -5, 5, "initial_alpha_dot_error", "rad/s");
+  for (const Push& p : s.pushes) {
+    check_range(p.impulse, -500, 500, "push.impulse", "N s");
+    check_range(p.time, 0, s.max_time, "push.time", "s");
+  }
+  check_range(s.sample_dt, 0.001, 1, "sample_dt", "s");
+  check_range(s.speed_regulation_gain, 0, 2, "speed_regulation_gain");
+  check_range(s.min_hip_height, 0, 10, "min_hip_height", "m");
+  check_range(s.max_torso_lean, 0.01, kPi, "max_torso_lean", "rad");
+  check_range(s.max_foot_slip, 1e-4, 1, "max_foot_slip", "m");
+  check_range(s.max_ss_duration_ratio, 1, 100, "max_ss_duration_ratio");
+}
+
+SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& settings,
+                          const SimulationProgress& progress) {
+  validate(settings);
+  install_mujoco_handlers();
+  const Robot& robot = gait.request.robot;
+  const Limits& limits = gait.request.limits;
+  const GaitEvaluator evaluator(robot, limits, verification_settings(gait.request));
+  Evaluation evaluation = evaluator.make_evaluation();
+  evaluator.evaluate(gait.result.parameters, evaluation);
+  if (!evaluation.defined) throw io::DocumentError("result.parameters", "the gait is undefined (a level 0-4 constraint fails)");
+  const VirtualConstraints vc =
+      virtual_constraints(evaluator, gait.result.parameters, settings.open_loop ? settings.timestep : 0.002);
+  const ModelConstants& nominal = evaluator.model();  // the controller's model: the planned robot
+
+  MjcfOptions options;
+  options.timestep = settings.timestep;
+  const ModelPtr model_ptr = load_mjcf(robot_mjcf(robot, limits, options, settings.plant));
+  const DataPtr data_ptr = make_data(model_ptr.get());
+  mjModel* m = model_ptr.get();
+  mjData* d = data_ptr.get();
+  const int torso_body = mj_name2id(m, mjOBJ_BODY, "torso");
+  const int foot_geom[2] = {mj_name2id(m, mjOBJ_GEOM, "a_foot"), mj_name2id(m, mjOBJ_GEOM, "b_foot")};
+
+  // initial state: the gait's SS start on leg a, foot a at x = 0
+  {
+    const Trajectory start = sample_trajectory(evaluator, gait.result.parameters, 1, 1.0);
+    const TrajectorySample& s0 = start.samples.front();
+    Vec5d th, thd;
+    th << s0.angles[kTibiaA] + kPi, s0.angles[kFemurA] + kPi, s0.angles[kTorso], s0.angles[kFemurB], s0.angles[kTibiaB];
+    thd << s0.angular_velocities[kTibiaA], s0.angular_velocities[kFemurA], s0.angular_velocities[kTorso],
+        s0.angular_velocities[kFemurB], s0.angular_velocities[kTibiaB];
+    // SS velocities are θ* α̇: scaling them keeps the stance foot pinned and the swing foot at rest
+    thd *= (vc.ss_alpha_dot_start + settings.initial_alpha_dot_error) / vc.ss_alpha_dot_start;
+    Vec7 qpos, qvel;
+    planar_from_chain(nominal, th, thd, true, Eigen::Vector2d::Zero(), qpos, qvel);
+    for (int i = 0; i < kCoordinates; ++i) d->qpos[i] = qpos[i], d->qvel[i] = qvel[i];
+    mj_forward(m, d);
+  }
+
+  SimulationReport report;
+  report.half_steps_requested = settings.half_steps;
+  report.planned_speed = vc.step_length / (vc.ss_duration + vc.ds_duration);
+  report.planned_step_length = vc.step_length;
+  report.planned_alpha_dot = vc.ss_alpha_dot_start;
+  report.planned_criterion = evaluation.criterion;
+  report.min_normal_force = 1e300;
+
+  // hybrid state
+  bool in_ss = true;
+  bool leg1_is_a = true;  // stance leg in SS, front leg in DS
+  double phase_start = 0;
+  double ds_alpha0 = 0, ds_alpha_dot0 = 0, ds_step = vc.step_length;
+  double ds_target_bias = 0;  // rad/s added to the DS end velocity (speed regulation)
+  std::array<double, 2> foot_anchor{0.0, 0.0};  // x of each foot where it last landed
+  foot_anchor[1] = d->geom_xpos[3 * foot_geom[1]];
+  report.poincare.push_back(vc.ss_alpha_dot_start + settings.initial_alpha_dot_error);
+  const double x_start = d->qpos[kRootX];
+  double x_last_complete = x_start, t_last_complete = 0, effort_last_complete = 0;
+  double effort = 0, error_sq = 0;
+  long error_count = 0, saturated_steps = 0, control_steps = 0;
+  std::vector<double> step_lengths;
+  double next_sample = 0, next_progress = 0.1;
+  const double ss_span = vc.ss_alpha_end - vc.ss_alpha_start;
+  const double dt = settings.timestep;
+
+  auto fall = [&](const char* reason, const std::string& detail) {
+    report.fell = true;
+    report.fall_reason = reason;
+    report.fall_detail = detail;
+    report.fall_time = d->time;
+  };
+
+  Vec7 qpos, qvel;
+  Vec5d th, thd;
+  std::array<double, 4> reference{}, tau{};
+  const long max_steps = static_cast<long>(std::ceil(settings.max_time / dt));
+  for (long step = 0; step < max_steps; ++step) {
+    mj_step1(m, d);  // positions, velocities, contacts of the current state
+    const double t = d->time;
+    for (int i = 0; i < kCoordinates; ++i) qpos[i] = d->qpos[i], qvel[i] = d->qvel[i];
+    chain_from_planar(qpos, qvel, leg1_is_a, th, thd);
+    double alpha = th[0], alpha_dot = thd[0];
+
+    // touch-down: the swing foot in MuJoCo's contact list after half the single support
+    if (in_ss && !settings.open_loop) {
+      const int swing = leg1_is_a ? 1 : 0;
+      bool touching = false;
+      for (int c = 0; c < d->ncon; ++c)
+        if (d->contact[c].geom1 == foot_geom[swing] || d->contact[c].geom2 == foot_geom[swing]) touching = true;
+      const double s = (alpha - vc.ss_alpha_start) / ss_span;
+      if (touching && s > 0.5) {
+        const double x_front = d->geom_xpos[3 * foot_geom[swing]];
+        const double x_rear = d->geom_xpos[3 * foot_geom[1 - swing]];
+        ds_step = x_front - x_rear;
+        step_lengths.push_back(ds_step);
+        foot_anchor[swing] = x_front;
+        in_ss = false;
+        leg1_is_a = !leg1_is_a;
+        phase_start = t;
+        chain_from_planar(qpos, qvel, leg1_is_a, th, thd);
+        alpha = th[0], alpha_dot = thd[0];
+        ds_alpha0 = alpha;
+        ds_alpha_dot0 = alpha_dot;
+      }
+    } else if (!in_ss && t - phase_start >= vc.ds_duration - 0.5 * dt) {
+      // lift-off: the half step is complete
+      const double half_step_speed = (d->qpos[kRootX] - x_last_complete) / std::max(t - t_last_complete, 1e-9);
+      in_ss = true;
+      phase_start = t;
+      ++report.half_steps_completed;
+      report.poincare.push_back(alpha_dot);
+      x_last_complete = d->qpos[kRootX];
+      t_last_complete = t;
+      effort_last_complete = effort;
+      // event-based speed regulation: the next DS aims at a lift-off α̇ lowered in proportion to the
+      // speed error of the half step just walked (integral action on the step-to-step map)
+      ds_target_bias += settings.speed_regulation_gain * (half_step_speed - report.planned_speed) /
+                        report.planned_speed * std::abs(vc.ss_alpha_dot_start);
+      ds_target_bias = std::clamp(ds_target_bias, -0.5 * std::abs(vc.ss_alpha_dot_start), 0.5 * std::abs(vc.ss_alpha_dot_start));
+      if (report.half_steps_completed >= settings.half_steps) break;
+    }
+
+    // references, feed-forward and the control law
+    const std::array<int, 4> slot = joint_slots(leg1_is_a);
+    std::array<double, 4> ref_vel{}, ff{}, joint_torque{};
+    const Gains& gains = in_ss ? settings.ss_gains : settings.ds_gains;
+    std::array<double, 4> e{}, ed{};
+    if (in_ss) {
+      std::array<double, 4> dref{}, ddref{};
+      for (int j = 0; j < 4; ++j) {
+        vc.ss[j].eval(alpha, reference[j], dref[j], ddref[j]);
+        ref_vel[j] = dref[j] * alpha_dot;
+        e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
+        ed[j] = ref_vel[j] - qvel[slot[j]];
+      }
+      ff = settings.open_loop ? interpolate(vc.ss_table, t - phase_start, false) : interpolate(vc.ss_table, alpha, true);
+      if (!settings.open_loop) {
+        // input-output linearization on the pinned chain (the controller's nominal model):
+        // unknowns θ̈ (5) and joint torques (4); M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j
+        Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
+        Eigen::Matrix<double, 9, 1> b;
+        A.topLeftCorner<5, 5>() = mass_matrix(nominal, th);
+        A.topRightCorner<5, 4>() = -nominal.B.transpose();
+        b.head<5>() = -bias_forces(nominal, th, thd);
+        for (int j = 0; j < 4; ++j) {
+          A.block<1, 5>(5 + j, 0) = nominal.B.row(j);
+          A(5 + j, 0) -= dref[j];
+          b[5 + j] = ddref[j] * alpha_dot * alpha_dot + gains.kp * e[j] + gains.kd * ed[j];
+        }
+        const Eigen::Matrix<double, 9, 1> z = A.partialPivLu().solve(b);
+        for (int j = 0; j < 4; ++j) joint_torque[j] = z[5 + j];
+      }
+    } else {
+      // α clocked along a cubic from the measured touch-down state to the planned lift-off state
+      const double T = vc.ds_duration;
+      const double tau_ds = std::clamp((t - phase_start) / T, 0.0, 1.0);
+      const double p0 = ds_alpha0, m0 = ds_alpha_dot0 * T, p1 = vc.ds_alpha_end,
+                   m1 = (vc.ds_alpha_dot_end + ds_target_bias) * T;
+      const double c2 = -3 * p0 - 2 * m0 + 3 * p1 - m1, c3 = 2 * p0 + m0 - 2 * p1 + m1;
+      const double a_ref = p0 + tau_ds * (m0 + tau_ds * (c2 + tau_ds * c3));
+      const double ad_ref = (m0 + tau_ds * (2 * c2 + 3 * tau_ds * c3)) / T;
+      auto configuration = [&](double a, std::array<double, 4>& out) {
+        double y, dy, ddy;
+        vc.ds[0].eval(a, y, dy, ddy);
+        out[kVcKnee1] = y;
+        vc.ds[1].eval(a, y, dy, ddy);
+        out[kVcHip1] = y;
+        ds_rear_leg(nominal, ds_step, a, out[kVcKnee1], out[kVcHip1], out[kVcHip2], out[kVcKnee2]);
+      };
+      configuration(a_ref, reference);
+      const double h = 1e-5;
+      std::array<double, 4> up, down;
+      configuration(a_ref + h, up);
+      configuration(a_ref - h, down);
+      for (int j = 0; j < 4; ++j) {
+        ref_vel[j] = std::remainder(up[j] - down[j], 2 * kPi) / (2 * h) * ad_ref;
+        e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
+        ed[j] = ref_vel[j] - qvel[slot[j]];
+      }
+      ff = interpolate(vc.ds_table, t - phase_start, false);
+      std::array<double, 2> r2_plan{};
+      ff = interpolate(vc.ds_table, t - phase_start, false, &r2_plan);
+      if (!settings.open_loop && settings.ds_computed_torque) {
+        // The closed chain (foot 2 at rest) leaves three degrees of freedom: α and the front leg's
+        // knee and hip get the linearizing law. The biped is over-actuated: of the torques and rear
+        // reactions that realize it, the one closest to the plan's (its allocation (27)-(30)).
+        const bool clocked = t - phase_start < T;
+        const double add_ref = clocked ? (2 * c2 + 6 * tau_ds * c3) / (T * T) : 0.0;
+        double k1, dk1, ddk1, h1, dh1, ddh1;
+        vc.ds[0].eval(a_ref, k1, dk1, ddk1);
+        vc.ds[1].eval(a_ref, h1, dh1, ddh1);
+        const double acc_alpha = add_ref + gains.kp * (a_ref - alpha) + gains.kd * (ad_ref - alpha_dot);
+        const double acc_knee = ddk1 * ad_ref * ad_ref + dk1 * add_ref + gains.kp * e[kVcKnee1] + gains.kd * ed[kVcKnee1];
+        const double acc_hip = ddh1 * ad_ref * ad_ref + dh1 * add_ref + gains.kp * e[kVcHip1] + gains.kd * ed[kVcHip1];
+        // unknowns x = [θ̈ (5), τ (4), R2 (2)]; rows: dynamics (5), closure (2), outputs (3)
+        Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
+        Eigen::Matrix<double, 10, 1> c;
+        const Mat25<double> J2 = chain_jacobian(nominal.rho, th);
+        C.block<5, 5>(0, 0) = mass_matrix(nominal, th);
+        C.block<5, 4>(0, 5) = -nominal.B.transpose();
+        C.block<5, 2>(0, 9) = -J2.transpose();
+        c.head<5>() = -bias_forces(nominal, th, thd);
+        C.block<2, 5>(5, 0) = J2;
+        c.segment<2>(5) = -chain_bias(nominal.rho, th, thd);
+        C(7, 0) = 1;
+        c[7] = acc_alpha;
+        C.block<1, 5>(8, 0) = nominal.B.row(kVcKnee1);
+        c[8] = acc_knee;
+        C.block<1, 5>(9, 0) = nominal.B.row(kVcHip1);
+        c[9] = acc_hip;
+        Eigen::Matrix<double, 21, 21> K = Eigen::Matrix<double, 21, 21>::Zero();
+        Eigen::Matrix<double, 21, 1> r = Eigen::Matrix<double, 21, 1>::Zero();
+        for (int i = 0; i < 5; ++i) K(i, i) = 1e-8;
+        for (int j = 0; j < 4; ++j) {
+          K(5 + j, 5 + j) = 1;
+          r[5 + j] = ff[j] - nominal.viscous[j] * qvel[slot[j]] - nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
+        }
+        for (int i = 0; i < 2; ++i) {
+          K(9 + i, 9 + i) = 1;
+          r[9 + i] = r2_plan[i];
+        }
+        K.block<11, 10>(0, 11) = C.transpose();
+        K.block<10, 11>(11, 0) = C;
+        r.tail<10>() = c;
+        const Eigen::Matrix<double, 21, 1> x = K.partialPivLu().solve(r);
+        for (int j = 0; j < 4; ++j)
+          joint_torque[j] = x[5 + j] + nominal.viscous[j] * qvel[slot[j]] +
+                            nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
+      } else if (!settings.open_loop) {
+        // joint PD around the planned torques (N m/rad, N m s/rad)
+        for (int j = 0; j < 4; ++j) joint_torque[j] = ff[j] + gains.kp * e[j] + gains.kd * ed[j];
+      }
+    }
+    bool saturated = false;
+    for (int j = 0; j < 4; ++j) {
+      double u = ff[j];
+      if (!settings.open_loop && !in_ss) {
+        u = joint_torque[j];
+      } else if (!settings.open_loop) {
+        // motor torque = joint torque + the friction the plant's joint will take (2)
+        const double w = qvel[slot[j]];
+        u = joint_torque[j] + nominal.viscous[j] * w +
+            nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
+      }
+      const double cap = limits.max_torque(std::abs(qvel[slot[j]]));
+      if (std::abs(u) > cap) {
+        u = std::copysign(cap, u);
+        saturated = true;
+      }
+      tau[j] = u;
+      d->ctrl[slot[j] - kHipA] = u;
+      error_sq += e[j] * e[j];
+      ++error_count;
+      report.tracking_peak = std::max(report.tracking_peak, std::abs(e[j]));
+      report.peak_torque = std::max(report.peak_torque, std::abs(u));
+      effort += u * u * dt;
+    }
+    ++control_steps;
+    if (saturated) ++saturated_steps;
+
+    // pushes: an impulse at the hip spread over one step
+    mju_zero(d->qfrc_applied, m->nv);
+    for (const Push& p : settings.pushes)
+      if (p.time >= t && p.time < t + dt && p.impulse != 0) {
+        const mjtNum force[3] = {p.impulse / dt, 0, 0}, torque[3] = {0, 0, 0};
+        const mjtNum point[3] = {d->qpos[kRootX], 0, d->qpos[kRootY]};
+        mj_applyFT(m, d, force, torque, point, torso_body, d->qfrc_applied);
+      }
+
+    mj_step2(m, d);
+    ++report.steps;
+
+    // contact forces of the supporting feet (the middle of DS: touch-down and lift-off move the
+    // load between the feet in a few milliseconds)
+    std::array<Eigen::Vector2d, 2> reaction{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+    for (int c = 0; c < d->ncon; ++c) {
+      const mjContact& con = d->contact[c];
+      for (int leg = 0; leg < 2; ++leg) {
+        if (con.geom1 != foot_geom[leg] && con.geom2 != foot_geom[leg]) continue;
+        mjtNum f[6];
+        mj_contactForce(m, d, c, f);
+        const double sign = con.geom2 == foot_geom[leg] ? 1.0 : -1.0;  // normal from geom1 to geom2
+        Eigen::Vector3d w = Eigen::Vector3d::Zero();
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 3; ++k) w[k] += f[r] * con.frame[3 * r + k];
+        reaction[leg] += sign * Eigen::Vector2d(w[0], w[2]);
+      }
+    }
+    {
+      const double phase_t = d->time - phase_start;
+      const int stance = leg1_is_a ? 0 : 1;
+      std::vector<int> supporting;
+      if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting = {stance};
+      if (!in_ss && phase_t > 0.1 * vc.ds_duration && phase_t < 0.9 * vc.ds_duration) supporting = {0, 1};
+      for (int leg : supporting) {
+        const double n = reaction[leg][1];
+        report.min_normal_force = std::min(report.min_normal_force, n);
+        if (n > 1.0) report.friction_ratio = std::max(report.friction_ratio, std::abs(reaction[leg][0]) / n);
+      }
+    }
+
+    // falls
+    bool finite = true;
+    for (int i = 0; i < kCoordinates; ++i) finite = finite && std::isfinite(d->qpos[i]) && std::isfinite(d->qvel[i]);
+    if (!finite || d->warning[mjWARN_BADQACC].number > 0 || d->warning[mjWARN_BADQPOS].number > 0 ||
+        d->warning[mjWARN_BADQVEL].number > 0) {
+      fall("numerical", "the simulation became numerically unstable");
+      break;
+    }
+    const double pitch = d->qpos[kRootPitch];
+    const double hip_x = d->qpos[kRootX], hip_y = d->qpos[kRootY];
+    const double phi_torso = pitch + kPi / 2;
+    Eigen::Vector2d knee[2], foot[2];
+    for (int leg = 0; leg < 2; ++leg) {
+      const double femur = d->qpos[leg == 0 ? kHipA : kHipB] + phi_torso - kPi;
+      const double tibia = femur + d->qpos[leg == 0 ? kKneeA : kKneeB];
+      knee[leg] = Eigen::Vector2d(hip_x, hip_y) + robot.femur.length * Eigen::Vector2d(std::cos(femur), std::sin(femur));
+      foot[leg] = knee[leg] + robot.tibia.length * Eigen::Vector2d(std::cos(tibia), std::sin(tibia));
+    }
+    const Eigen::Vector2d torso_top =
+        Eigen::Vector2d(hip_x, hip_y) + robot.torso.length * Eigen::Vector2d(std::cos(phi_torso), std::sin(phi_torso));
+    char line[160];
+    if (std::abs(pitch) > settings.max_torso_lean) {
+      std::snprintf(line, sizeof line, "torso leans %.2f rad from upright (limit %.2f)", pitch, settings.max_torso_lean);
+      fall("torso_lean", line);
+    } else if (torso_top[1] < 0) {
+      fall("torso_touched_ground", "the torso touched the ground");
+    } else if (knee[0][1] < 0 || knee[1][1] < 0) {
+      fall("knee_touched_ground", "a knee touched the ground");
+    } else if (hip_y < settings.min_hip_height) {
+      std::snprintf(line, sizeof line, "hip below %.2f m", settings.min_hip_height);
+      fall("hip_too_low", line);
+    } else {
+      const int stance = leg1_is_a ? 0 : 1;
+      for (int leg = 0; leg < 2; ++leg) {
+        const bool supporting = leg == stance || !in_ss;
+        if (supporting && std::abs(foot[leg][0] - foot_anchor[leg]) > settings.max_foot_slip) {
+          std::snprintf(line, sizeof line, "the %s foot slipped %.3f m", leg == 0 ? "a" : "b",
+                        foot[leg][0] - foot_anchor[leg]);
+          fall("foot_slip", line);
+        }
+      }
+      if (!report.fell && in_ss && d->time - phase_start > settings.max_ss_duration_ratio * vc.ss_duration)
+        fall("stalled", "single support lasted more than " + std::to_string(settings.max_ss_duration_ratio) +
+                            " times the plan (the robot stopped or walks backward)");
+    }
+
+    // samples
+    if (d->time >= next_sample - 1e-12 || report.fell) {
+      next_sample += settings.sample_dt;
+      SimulationSample s;
+      s.t = d->time;
+      s.support = !in_ss ? Support::kDouble : (leg1_is_a ? Support::kLegA : Support::kLegB);
+      s.hip = Eigen::Vector2d(hip_x, hip_y);
+      s.knee_a = knee[0], s.knee_b = knee[1], s.foot_a = foot[0], s.foot_b = foot[1];
+      s.torso_top = torso_top;
+      s.com = Eigen::Vector2d(d->subtree_com[3 * torso_body], d->subtree_com[3 * torso_body + 2]);
+      const double femur_a = d->qpos[kHipA] + phi_torso - kPi, femur_b = d->qpos[kHipB] + phi_torso - kPi;
+      s.angles = {std::remainder(phi_torso, 2 * kPi), std::remainder(femur_a, 2 * kPi), std::remainder(femur_b, 2 * kPi),
+                  std::remainder(femur_a + d->qpos[kKneeA], 2 * kPi), std::remainder(femur_b + d->qpos[kKneeB], 2 * kPi)};
+      s.joint_angles = {d->qpos[kHipA], d->qpos[kKneeA], d->qpos[kHipB], d->qpos[kKneeB]};
+      for (int j = 0; j < 4; ++j) {
+        s.reference_joint_angles[slot[j] - kHipA] = reference[j];
+        s.motor_torques[slot[j] - kHipA] = tau[j];
+      }
+      s.reaction_a = reaction[0], s.reaction_b = reaction[1];
+      s.alpha = alpha, s.alpha_dot = alpha_dot;
+      s.half_step = report.half_steps_completed;
+      report.samples.push_back(s);
+    }
+    if (report.fell) break;
+    if (progress && d->time >= next_progress) {
+      next_progress += 0.1;
+      if (!progress(d->time, report.half_steps_completed)) {
+        report.cancelled = true;
+        break;
+      }
+    }
+  }
+
+  report.simulated_time = d->time;
+  report.walked = !report.fell && !report.cancelled && report.half_steps_completed >= settings.half_steps;
+  if (t_last_complete > 0) {
+    report.average_speed = (x_last_complete - x_start) / t_last_complete;
+    if (x_last_complete > x_start) report.criterion = effort_last_complete / (x_last_complete - x_start);
+  }
+  if (!step_lengths.empty()) {
+    double sum = 0;
+    for (double l : step_lengths) sum += l;
+    report.step_length = sum / step_lengths.size();
+  }
+  if (report.min_normal_force > 1e299) report.min_normal_force = 0;
+  report.tracking_rms = error_count ? std::sqrt(error_sq / error_count) : 0;
+  report.saturated_share = control_steps ? static_cast<double>(saturated_steps) / control_steps : 0;
+  const size_t n = report.poincare.size();
+  if (n >= 5) {
+    double spread = 0;
+    for (size_t i = n - 4; i < n; ++i) spread = std::max(spread, std::abs(report.poincare[i] - report.poincare[n - 1]));
+    report.poincare_settled = spread < 0.05 * std::abs(report.planned_alpha_dot);
+  }
+  return report;
+}
+
+}  // namespace gaitsynth::sim

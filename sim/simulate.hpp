@@ -1,0 +1,116 @@
+// Closed-loop simulation of a gait in MuJoCo (docs/simulation.md): the plant is the MJCF of the
+// robot (sim/mjcf.hpp) with the variations asked for; the controller tracks the gait's virtual
+// constraints (engine/virtual_constraints.hpp) with feed-forward motor torques plus joint PD.
+//
+// - Single support: references and feed-forward keyed on the *measured* α (the stance tibia's
+//   angle), so the unactuated α follows its own dynamics and the joints follow the gait's
+//   geometry (the hybrid zero dynamics of HZD controllers).
+// - Double support: fully actuated, so α is clocked: at touch-down a cubic α_ref(t) is planned from
+//   the measured α, α̇ to the gait's α and α̇ at lift-off in the planned duration, and the joints track
+//   the gait's configuration at α_ref(t) (the rear leg by the closure with the measured feet). This
+//   is the speed regulation: the next single support starts at the planned α̇ whatever the error
+//   was (a one-step Poincaré correction), measured in `poincare`.
+// - Legs swap when the swing foot touches the ground (MuJoCo's contact list, after half the single
+//   support), never on the clock; lift-off ends double support after its planned duration.
+// - Motor torque saturates at the template Γmax(|ω|) (torque–velocity polyline).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "engine/io/documents.hpp"
+#include "engine/virtual_constraints.hpp"
+#include "sim/mjcf.hpp"
+
+namespace gaitsynth::sim {
+
+// Single support: gains of the linearizing (computed-torque) law on the controller's nominal model,
+// the error e of every joint obeys ë + kd ė + kp e = 0 when the model is right (1/s², 1/s).
+// Double support: joint PD gains around the planned torques (N m/rad, N m s/rad).
+struct Gains {
+  double kp = 0, kd = 0;
+};
+
+struct Push {
+  double impulse = 0;  // N s, horizontal (+x forward) at the hip
+  double time = 0;     // s
+};
+
+struct SimulationSettings {
+  int half_steps = 20;
+  double max_time = 60;      // s of simulated time
+  double timestep = 0.001;   // s
+  Gains ss_gains{10000, 200};
+  Gains ds_gains{400, 40};
+  // double support by the linearizing law on α and the front leg (true) or joint PD around the
+  // planned torques (false; ds_gains then in N m/rad, N m s/rad)
+  bool ds_computed_torque = true;
+  // Event-based speed regulation: after each half step the DS lift-off α̇ target moves by this
+  // times the relative speed error of the half step (integral action; 0, the default, turns it off:
+  // measured here, it destabilized the walk at gains 0.5 and 1).
+  double speed_regulation_gain = 0;
+  PlantVariation plant;
+  double initial_alpha_dot_error = 0;  // rad/s added to the gait's initial α̇
+  std::vector<Push> pushes;
+  double sample_dt = 0.01;  // s between stored samples
+  bool open_loop = false;   // planned torques against time only (a consistency check of plan and plant)
+  // what counts as a fall
+  double min_hip_height = 0.5;   // m
+  double max_torso_lean = 0.8;   // rad from upright
+  double max_foot_slip = 0.02;   // m a supporting foot may slide
+  double max_ss_duration_ratio = 3;  // a single support this many times the plan's: stalled
+};
+
+// Throws io::DocumentError naming the field when a setting is out of range.
+void validate(const SimulationSettings& settings);
+
+struct SimulationSample {
+  double t = 0;
+  Support support = Support::kLegA;
+  Eigen::Vector2d hip, knee_a, knee_b, foot_a, foot_b, torso_top, com;
+  std::array<double, 5> angles{};        // SPEC link order
+  std::array<double, 4> joint_angles{};  // SPEC joint order a_hip, a_knee, b_hip, b_knee
+  std::array<double, 4> reference_joint_angles{};
+  std::array<double, 4> motor_torques{};
+  Eigen::Vector2d reaction_a = Eigen::Vector2d::Zero(), reaction_b = Eigen::Vector2d::Zero();
+  double alpha = 0, alpha_dot = 0;
+  int half_step = 0;
+};
+
+struct SimulationReport {
+  bool walked = false;  // completed the half steps asked without falling
+  bool fell = false;
+  std::string fall_reason;  // "hip_too_low", "torso_lean", "knee_touched_ground", "torso_touched_ground",
+                            // "foot_slip", "stalled", "numerical"
+  std::string fall_detail;  // one line for people
+  double fall_time = 0;
+  int half_steps_requested = 0, half_steps_completed = 0;
+  double simulated_time = 0;
+  double average_speed = 0, planned_speed = 0;
+  double step_length = 0, planned_step_length = 0;
+  std::vector<double> poincare;  // α̇ at each single-support start, rad/s
+  double planned_alpha_dot = 0;
+  bool poincare_settled = false;
+  double tracking_rms = 0, tracking_peak = 0;  // rad, joints
+  double peak_torque = 0;                       // N m
+  double saturated_share = 0;                   // of control steps with a joint at the template
+  double friction_ratio = 0;                    // largest |Rx|/Ry of a supporting foot
+  double min_normal_force = 0;                  // smallest Ry of a supporting foot, N
+  double criterion = 0, planned_criterion = 0;  // (1/distance) ∫ ΓᵀΓ dt
+  bool cancelled = false;                       // the progress callback stopped it
+  long steps = 0;                               // physics steps taken
+  std::vector<SimulationSample> samples;
+};
+
+// Called every simulated 0.1 s with the time reached; return false to stop (cancelled).
+using SimulationProgress = std::function<bool(double t, int half_steps_completed)>;
+
+SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& settings,
+                          const SimulationProgress& progress = {});
+
+}  // namespace gaitsynth::sim

@@ -1,0 +1,157 @@
+// Closed-loop simulation in real MuJoCo of the 0.3 m/s optimum (computed once per binary).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "engine/optimizer.hpp"
+#include "sim/simulate.hpp"
+#include "sim/simulation_io.hpp"
+
+namespace gaitsynth::sim {
+namespace {
+
+const io::StoredGait& gait() {
+  static const io::StoredGait g = [] {
+    OptimizeRequest request;
+    request.speed = 0.3;
+    request.robot = rabbit();
+    request.limits = default_limits();
+    const OptimizeResult result = optimize(request);
+    return io::StoredGait{request, result};
+  }();
+  return g;
+}
+
+const SimulationReport& nominal_walk() {
+  static const SimulationReport r = [] {
+    SimulationSettings s;
+    s.half_steps = 20;
+    return simulate(gait(), s);
+  }();
+  return r;
+}
+
+TEST(Simulate, OpenLoopFeedForwardFollowsThePlanAtFirst) {
+  ASSERT_TRUE(gait().result.feasible);
+  // Planned motor torques against time, no feedback, from the exact initial state. The plant
+  // differs from the plan by its soft contact, the constraint form of Coulomb friction and the
+  // 1 ms Euler step; all enter as a small acceleration error δa on the joints, so the joint angle
+  // error grows like ½ δa t². A torque error δτ = 1 N m on the smallest joint inertia (the rotor,
+  // 0.83 kg m²) bounds δa by 1.2 rad/s²: 6 mrad at 0.1 s, 1.5 mrad at 0.05 s.
+  SimulationSettings s;
+  s.open_loop = true;
+  s.half_steps = 1;
+  s.max_time = 0.1;
+  s.sample_dt = 0.005;
+  const SimulationReport r = simulate(gait(), s);
+  const Trajectory plan = io::trajectory_of(gait(), 1, 0.005);
+  ASSERT_GE(r.samples.size(), 19u);
+  double previous = 0;
+  for (size_t k = 1; k < r.samples.size(); ++k) {
+    const SimulationSample& sim = r.samples[k];
+    // the sample nearest in time
+    const TrajectorySample& p = plan.samples[static_cast<size_t>(std::lround(sim.t / 0.005))];
+    ASSERT_NEAR(p.t, sim.t, 1e-3);
+    double err = 0;
+    for (int j = 0; j < 4; ++j) err = std::max(err, std::abs(sim.joint_angles[j] - p.joint_angles[j]));
+    const double bound = 0.5 * (1.0 / 0.83) * sim.t * sim.t + 2e-4;  // + the 1 ms sampling offset
+    EXPECT_LT(err, bound) << "t = " << sim.t;
+    // smooth growth: no jump between samples
+    EXPECT_LT(std::abs(err - previous), 2e-3) << "t = " << sim.t;
+    previous = err;
+  }
+  EXPECT_FALSE(r.fell);
+}
+
+TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
+  const SimulationReport& r = nominal_walk();
+  EXPECT_TRUE(r.walked) << r.fall_detail;
+  EXPECT_FALSE(r.fell);
+  EXPECT_EQ(r.half_steps_completed, 20);
+  // the Poincaré sequence (α̇ at each single-support start) settles near the plan's value
+  ASSERT_EQ(r.poincare.size(), 21u);
+  EXPECT_TRUE(r.poincare_settled);
+  for (size_t k = 10; k < r.poincare.size(); ++k) EXPECT_NEAR(r.poincare[k], r.planned_alpha_dot, 0.1 * std::abs(r.planned_alpha_dot));
+  // step length is the plan's; the speed is faster than planned (docs/simulation.md): the measured
+  // figure is 22 % above, the bound here is 30 %
+  EXPECT_NEAR(r.step_length, r.planned_step_length, 0.02 * r.planned_step_length);
+  EXPECT_GT(r.average_speed, 0.9 * r.planned_speed);
+  EXPECT_LT(r.average_speed, 1.3 * r.planned_speed);
+  // joints track within a few milliradians; torques inside the template
+  EXPECT_LT(r.tracking_rms, 0.01);
+  EXPECT_LE(r.peak_torque, 140.0 + 1e-9);
+  // contact forces are physical: never pulling, never outside the cone μ = 0.7 (the front foot is
+  // found unloaded during part of double support: min_normal_force is 0, docs/simulation.md)
+  EXPECT_GE(r.min_normal_force, 0.0);
+  EXPECT_LE(r.friction_ratio, 0.7 + 1e-6);
+  EXPECT_GT(r.criterion, 0.0);
+  EXPECT_GT(r.samples.size(), 500u);
+}
+
+TEST(Simulate, AShrunkTorqueTemplateIsNotReportedAsWalking) {
+  io::StoredGait weak = gait();
+  // a motor a third as strong as the gait needs (peak 58 N m)
+  weak.request.limits.torque_template = {{0, 20}, {12, 20}};
+  SimulationSettings s;
+  s.half_steps = 6;
+  const SimulationReport r = simulate(weak, s);
+  EXPECT_TRUE(r.fell || r.saturated_share > 0.05);
+  EXPECT_FALSE(r.walked && r.saturated_share == 0);
+  EXPECT_LE(r.peak_torque, 20.0 + 1e-9);
+}
+
+TEST(Simulate, ALargePushMakesItFallForTheRightReason) {
+  SimulationSettings s;
+  s.half_steps = 8;
+  s.pushes = {{80, 1.2}};  // 80 N s forward at the hip, mid single support
+  const SimulationReport r = simulate(gait(), s);
+  EXPECT_TRUE(r.fell);
+  EXPECT_GT(r.fall_time, 1.2);
+  // pushed forward hard: the torso pitches or the stance foot slides; never a numerical failure
+  EXPECT_TRUE(r.fall_reason == "torso_lean" || r.fall_reason == "foot_slip" || r.fall_reason == "hip_too_low" ||
+              r.fall_reason == "knee_touched_ground")
+      << r.fall_reason;
+  EXPECT_NE(r.fall_reason, "numerical");
+}
+
+TEST(Simulate, BadSettingsNameTheField) {
+  SimulationSettings s;
+  s.plant.friction_coefficient = std::nan("");
+  try {
+    simulate(gait(), s);
+    FAIL();
+  } catch (const io::DocumentError& e) {
+    EXPECT_EQ(e.path(), "friction");
+  }
+  try {
+    settings_from_json(io::json::parse(R"({"half_steps": 5, "push": {"impulse": 10}})"), {}, "simulation");
+    FAIL();
+  } catch (const io::DocumentError& e) {
+    EXPECT_EQ(e.path(), "simulation.push.time");
+  }
+  try {
+    settings_from_json(io::json::parse(R"({"mass_scale": {"torso": 0}})"), {}, "simulation");
+    FAIL();
+  } catch (const io::DocumentError& e) {
+    EXPECT_EQ(e.path(), "simulation.mass_scale.torso");
+  }
+  EXPECT_THROW(settings_from_json(io::json::parse(R"({"speeed": 1})"), {}, ""), io::DocumentError);
+  SimulationSettings long_walk;
+  long_walk.half_steps = 500;
+  EXPECT_THROW(validate(long_walk), io::DocumentError);
+}
+
+TEST(Simulate, TheReportDocumentCarriesTheVerdict) {
+  SimulationSettings s;
+  const io::json doc = report_to_json(nominal_walk(), s);
+  EXPECT_EQ(doc["schema"], kSimulationSchema);
+  EXPECT_EQ(doc["walked"], true);
+  EXPECT_EQ(doc["half_steps_completed"], 20);
+  EXPECT_EQ(doc["samples"].size(), nominal_walk().samples.size());
+  EXPECT_NE(doc["verdict"].get<std::string>().find("walks 20 half steps"), std::string::npos);
+  const io::json traj = simulated_trajectory_json(doc);
+  EXPECT_EQ(traj["schema"], io::kTrajectorySchema);
+}
+
+}  // namespace
+}  // namespace gaitsynth::sim
