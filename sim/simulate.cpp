@@ -95,7 +95,12 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   install_mujoco_handlers();
   const Robot& robot = gait.request.robot;
   const Limits& limits = gait.request.limits;
-  const GaitEvaluator evaluator(robot, limits, verification_settings(gait.request));
+  // The references are exact polynomials; only the α̇ and torque tables come from the quadrature,
+  // spectrally accurate on a coarser grid than the verification one (and much cheaper to build).
+  EvaluationSettings evaluation_settings = verification_settings(gait.request);
+  evaluation_settings.ss_intervals = 32;
+  evaluation_settings.ds_intervals = 16;
+  const GaitEvaluator evaluator(robot, limits, evaluation_settings);
   Evaluation evaluation = evaluator.make_evaluation();
   evaluator.evaluate(gait.result.parameters, evaluation);
   if (!evaluation.defined) throw io::DocumentError("result.parameters", "the gait is undefined (a level 0-4 constraint fails)");
@@ -133,7 +138,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   report.planned_speed = vc.step_length / (vc.ss_duration + vc.ds_duration);
   report.planned_step_length = vc.step_length;
   report.planned_alpha_dot = vc.ss_alpha_dot_start;
-  report.planned_criterion = evaluation.criterion;
+  report.planned_criterion = gait.result.criterion > 0 ? gait.result.criterion : evaluation.criterion;
   report.min_normal_force = 1e300;
 
   // hybrid state
