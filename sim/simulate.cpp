@@ -147,6 +147,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   double phase_start = 0;
   double ds_alpha0 = 0, ds_alpha_dot0 = 0, ds_step = vc.step_length;
   double ds_target_bias = 0;  // rad/s added to the DS end velocity (speed regulation)
+  std::array<double, 2> ds_offset{}, ds_offset_rate{};  // front knee, front hip at touch-down
   std::array<double, 2> foot_anchor{0.0, 0.0};  // x of each foot where it last landed
   foot_anchor[1] = d->geom_xpos[3 * foot_geom[1]];
   report.poincare.push_back(vc.ss_alpha_dot_start + settings.initial_alpha_dot_error);
@@ -197,6 +198,15 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         alpha = th[0], alpha_dot = thd[0];
         ds_alpha0 = alpha;
         ds_alpha_dot0 = alpha_dot;
+        // the front leg's departure from the gait at touch-down, removed along DS (below)
+        const std::array<int, 4> front = joint_slots(leg1_is_a);
+        for (int k = 0; k < 2; ++k) {
+          double y, dy, ddy;
+          vc.ds[k].eval(alpha, y, dy, ddy);
+          const int slot_k = front[k == 0 ? kVcKnee1 : kVcHip1];
+          ds_offset[k] = std::remainder(qpos[slot_k] - y, 2 * kPi);
+          ds_offset_rate[k] = qvel[slot_k] - dy * alpha_dot;
+        }
       }
     } else if (!in_ss && t - phase_start >= vc.ds_duration - 0.5 * dt) {
       // lift-off: the half step is complete
@@ -255,21 +265,40 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       const double c2 = -3 * p0 - 2 * m0 + 3 * p1 - m1, c3 = 2 * p0 + m0 - 2 * p1 + m1;
       const double a_ref = p0 + tau_ds * (m0 + tau_ds * (c2 + tau_ds * c3));
       const double ad_ref = (m0 + tau_ds * (2 * c2 + 3 * tau_ds * c3)) / T;
-      auto configuration = [&](double a, std::array<double, 4>& out) {
-        double y, dy, ddy;
+      // The front knee and hip follow the gait's cubics at α_ref plus a correction that starts at
+      // their measured departure (value and rate) at touch-down and vanishes with its rate at
+      // lift-off (a cubic in τ), so that single support starts on the gait and the references
+      // need no jump at touch-down.
+      auto correction = [&](int k, double u, double& c0, double& c1, double& c2v) {
+        const double p = ds_offset[k], v = ds_offset_rate[k] * T;
+        if (u >= 1) {
+          c0 = c1 = c2v = 0;
+          return;
+        }
+        c0 = p * (1 - 3 * u * u + 2 * u * u * u) + v * (u - 2 * u * u + u * u * u);
+        c1 = (p * (-6 * u + 6 * u * u) + v * (1 - 4 * u + 3 * u * u)) / T;
+        c2v = (p * (-6 + 12 * u) + v * (-4 + 6 * u)) / (T * T);
+      };
+      auto configuration = [&](double time_in_phase, std::array<double, 4>& out) {
+        const double u = std::clamp(time_in_phase / T, 0.0, 1.0);
+        const double a = p0 + u * (m0 + u * (c2 + u * c3));
+        double y, dy, ddy, k0, k1v, k2v;
         vc.ds[0].eval(a, y, dy, ddy);
-        out[kVcKnee1] = y;
+        correction(0, u, k0, k1v, k2v);
+        out[kVcKnee1] = y + k0;
         vc.ds[1].eval(a, y, dy, ddy);
-        out[kVcHip1] = y;
+        correction(1, u, k0, k1v, k2v);
+        out[kVcHip1] = y + k0;
         ds_rear_leg(nominal, ds_step, a, out[kVcKnee1], out[kVcHip1], out[kVcHip2], out[kVcKnee2]);
       };
-      configuration(a_ref, reference);
+      const double t_phase = t - phase_start;
+      configuration(t_phase, reference);
       const double h = 1e-5;
       std::array<double, 4> up, down;
-      configuration(a_ref + h, up);
-      configuration(a_ref - h, down);
+      configuration(t_phase + h, up);
+      configuration(t_phase - h, down);
       for (int j = 0; j < 4; ++j) {
-        ref_vel[j] = std::remainder(up[j] - down[j], 2 * kPi) / (2 * h) * ad_ref;
+        ref_vel[j] = std::remainder(up[j] - down[j], 2 * kPi) / (2 * h);
         e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
         ed[j] = ref_vel[j] - qvel[slot[j]];
       }
@@ -286,8 +315,14 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         vc.ds[0].eval(a_ref, k1, dk1, ddk1);
         vc.ds[1].eval(a_ref, h1, dh1, ddh1);
         const double acc_alpha = add_ref + gains.kp * (a_ref - alpha) + gains.kd * (ad_ref - alpha_dot);
-        const double acc_knee = ddk1 * ad_ref * ad_ref + dk1 * add_ref + gains.kp * e[kVcKnee1] + gains.kd * ed[kVcKnee1];
-        const double acc_hip = ddh1 * ad_ref * ad_ref + dh1 * add_ref + gains.kp * e[kVcHip1] + gains.kd * ed[kVcHip1];
+        double q0, q1, ck2, ch2;
+        correction(0, tau_ds, q0, q1, ck2);
+        correction(1, tau_ds, q0, q1, ch2);
+        if (!clocked) ck2 = ch2 = 0;
+        const double acc_knee =
+            ddk1 * ad_ref * ad_ref + dk1 * add_ref + ck2 + gains.kp * e[kVcKnee1] + gains.kd * ed[kVcKnee1];
+        const double acc_hip =
+            ddh1 * ad_ref * ad_ref + dh1 * add_ref + ch2 + gains.kp * e[kVcHip1] + gains.kd * ed[kVcHip1];
         // unknowns x = [θ̈ (5), τ (4), R2 (2)]; rows: dynamics (5), closure (2), outputs (3)
         Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
         Eigen::Matrix<double, 10, 1> c;

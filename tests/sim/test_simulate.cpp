@@ -73,7 +73,7 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   EXPECT_TRUE(r.poincare_settled);
   for (size_t k = 10; k < r.poincare.size(); ++k) EXPECT_NEAR(r.poincare[k], r.planned_alpha_dot, 0.1 * std::abs(r.planned_alpha_dot));
   // step length is the plan's; the speed is faster than planned (docs/simulation.md): the measured
-  // figure is 22 % above, the bound here is 30 %
+  // figure is 17 % above, the bound here is 30 %
   EXPECT_NEAR(r.step_length, r.planned_step_length, 0.02 * r.planned_step_length);
   EXPECT_GT(r.average_speed, 0.9 * r.planned_speed);
   EXPECT_LT(r.average_speed, 1.3 * r.planned_speed);
