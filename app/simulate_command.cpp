@@ -12,6 +12,9 @@
 #include "engine/io/virtual_constraints_io.hpp"
 #include "sim/mjcf.hpp"
 #include "sim/simulation_io.hpp"
+#ifdef GAITSYNTH_HAS_RENDER
+#include "render/sim_render.hpp"
+#endif
 
 
 namespace gaitsynth::app {
@@ -54,7 +57,7 @@ sim::Push parse_push(const std::string& text) {
 
 void register_sim_commands(CLI::App& app, Action& action) {
   struct SimulateArgs {
-    std::string result, out, settings;
+    std::string result, out, gif, settings;
     int half_steps = 20;
     std::vector<std::string> pushes;
     double torso_mass_add = 0, mass_scale = 1, friction = -1, slope = 0, alpha_dot_error = 0;
@@ -74,6 +77,9 @@ void register_sim_commands(CLI::App& app, Action& action) {
   cmd->add_option("--kd", a->kd, "joint PD damping, N m s/rad (both phases)")->check(CLI::Range(0.0, 1e4));
   cmd->add_option("--settings", a->settings, "JSON file of simulation settings (docs/simulation.md); flags override it");
   cmd->add_option("--out", a->out, "write the gaitsynth.simulation/1 document here");
+#ifdef GAITSYNTH_HAS_RENDER
+  cmd->add_option("--gif", a->gif, "write an animation of the simulated walk, the planned figure ghosted");
+#endif
   cmd->callback([a, &action] {
     sim::SimulationSettings s;
     if (!a->settings.empty()) {
@@ -109,6 +115,16 @@ void register_sim_commands(CLI::App& app, Action& action) {
                 << r.planned_speed << "; peak torque " << r.peak_torque << " N m; saturated "
                 << 100 * r.saturated_share << " %)\n";
       if (!a->out.empty()) write_out(a->out, doc.dump());
+#ifdef GAITSYNTH_HAS_RENDER
+      if (!a->gif.empty()) {
+        const json planned = io::trajectory_to_json(
+            io::trajectory_of(gait, std::max(1, r.half_steps_completed + 1), 0.01), gait.request.robot);
+        const std::vector<std::uint8_t> bytes = render::render_simulation_gif(doc, planned);
+        std::ofstream out(a->gif, std::ios::binary);
+        if (!out) throw CLI::ValidationError("--gif", "cannot write " + a->gif);
+        out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      }
+#endif
       return r.walked ? kExitOk : kExitNotFeasible;
     };
   });

@@ -174,6 +174,12 @@ GaitLimits gait_limits_from_json(const nlohmann::json& document, const GaitLimit
   return out;
 }
 
+// --- for the other drawings of this layer (sim_render.cpp) ------------------------------------------
+
+Image draw_image(const DrawList& list, const RenderOptions& options) { return draw(list, options); }
+Font& thread_font() { return resources().get_font(); }
+std::size_t nearest_sample_at(const GaitScene& scene, double t) { return nearest_sample(scene, t); }
+
 // --- frames --------------------------------------------------------------------------------------
 
 std::size_t frame_count(const nlohmann::json& trajectory) { return gait_scene_from_json(trajectory).samples.size(); }

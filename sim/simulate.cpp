@@ -490,6 +490,9 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       s.angles = {std::remainder(phi_torso, 2 * kPi), std::remainder(femur_a, 2 * kPi), std::remainder(femur_b, 2 * kPi),
                   std::remainder(femur_a + d->qpos[kKneeA], 2 * kPi), std::remainder(femur_b + d->qpos[kKneeB], 2 * kPi)};
       s.joint_angles = {d->qpos[kHipA], d->qpos[kKneeA], d->qpos[kHipB], d->qpos[kKneeB]};
+      s.joint_rates = {d->qvel[kHipA], d->qvel[kKneeA], d->qvel[kHipB], d->qvel[kKneeB]};
+      const Vec5d q_paper = paper_from_chain(nominal, th);
+      for (int i = 0; i < 5; ++i) s.q[i] = q_paper[i];
       for (int j = 0; j < 4; ++j) {
         s.reference_joint_angles[slot[j] - kHipA] = reference[j];
         s.motor_torques[slot[j] - kHipA] = tau[j];

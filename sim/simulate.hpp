@@ -76,6 +76,8 @@ struct SimulationSample {
   std::array<double, 5> angles{};        // SPEC link order
   std::array<double, 4> joint_angles{};  // SPEC joint order a_hip, a_knee, b_hip, b_knee
   std::array<double, 4> reference_joint_angles{};
+  std::array<double, 4> joint_rates{};
+  std::array<double, 5> q{};  // paper coordinates, leg 1 = SS stance / DS front leg
   std::array<double, 4> motor_torques{};
   Eigen::Vector2d reaction_a = Eigen::Vector2d::Zero(), reaction_b = Eigen::Vector2d::Zero();
   double alpha = 0, alpha_dot = 0;

@@ -30,7 +30,9 @@ json sample_json(const SimulationSample& s) {
     j["joint_angles"][kJoints[i]] = s.joint_angles[i];
     j["reference_joint_angles"][kJoints[i]] = s.reference_joint_angles[i];
     j["motor_torques"][kJoints[i]] = s.motor_torques[i];
+    j["joint_rates"][kJoints[i]] = s.joint_rates[i];
   }
+  j["q"] = s.q;
   j["reactions"] = {{"a", vec(s.reaction_a)}, {"b", vec(s.reaction_b)}};
   j["alpha"] = s.alpha;
   j["alpha_dot"] = s.alpha_dot;
