@@ -57,7 +57,7 @@ sim::Push parse_push(const std::string& text) {
 
 void register_sim_commands(CLI::App& app, Action& action) {
   struct SimulateArgs {
-    std::string result, out, gif, settings;
+    std::string result, out, gif, plots, settings;
     int half_steps = 20;
     std::vector<std::string> pushes;
     double torso_mass_add = 0, mass_scale = 1, friction = -1, slope = 0, alpha_dot_error = 0;
@@ -79,6 +79,7 @@ void register_sim_commands(CLI::App& app, Action& action) {
   cmd->add_option("--out", a->out, "write the gaitsynth.simulation/1 document here");
 #ifdef GAITSYNTH_HAS_RENDER
   cmd->add_option("--gif", a->gif, "write an animation of the simulated walk, the planned figure ghosted");
+  cmd->add_option("--plots", a->plots, "write tracking.png and limit-cycle.png into this directory");
 #endif
   cmd->callback([a, &action] {
     sim::SimulationSettings s;
@@ -116,6 +117,17 @@ void register_sim_commands(CLI::App& app, Action& action) {
                 << 100 * r.saturated_share << " %)\n";
       if (!a->out.empty()) write_out(a->out, doc.dump());
 #ifdef GAITSYNTH_HAS_RENDER
+      if (!a->plots.empty()) {
+        const json planned = io::trajectory_to_json(
+            io::trajectory_of(gait, std::max(1, r.half_steps_completed + 1), 0.01), gait.request.robot);
+        for (const std::string& name : render::simulation_plot_names()) {
+          const std::vector<std::uint8_t> png = render::render_simulation_plot_png(name, doc, planned);
+          const std::string path = a->plots + "/" + name + ".png";
+          std::ofstream out(path, std::ios::binary);
+          if (!out) throw CLI::ValidationError("--plots", "cannot write " + path);
+          out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+        }
+      }
       if (!a->gif.empty()) {
         const json planned = io::trajectory_to_json(
             io::trajectory_of(gait, std::max(1, r.half_steps_completed + 1), 0.01), gait.request.robot);

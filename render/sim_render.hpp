@@ -32,3 +32,17 @@ Font& thread_font();
 std::size_t nearest_sample_at(const GaitScene& scene, double t);
 
 }  // namespace gaitsynth::render
+
+namespace gaitsynth::render {
+
+// Plots of a simulation against its plan:
+// - "tracking": the four joint angles and α against time, simulated (solid) and planned at the
+//   same instant (dashed);
+// - "limit-cycle": α̇ against α, simulated half step after half step and planned (the limit cycle
+//   a walk converging to the gait approaches).
+const std::vector<std::string>& simulation_plot_names();
+std::vector<std::uint8_t> render_simulation_plot_png(const std::string& name, const nlohmann::json& simulation,
+                                                     const nlohmann::json& planned_trajectory,
+                                                     const RenderOptions& options = {});
+
+}  // namespace gaitsynth::render

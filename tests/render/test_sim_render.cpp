@@ -86,3 +86,33 @@ TEST(SimulationGif, BadDocumentsNameTheField) {
 
 }  // namespace
 }  // namespace gaitsynth::render
+
+#include "render/style.hpp"
+#include "tests/render/render_test_support.hpp"
+
+namespace gaitsynth::render {
+namespace {
+
+TEST(SimulationPlots, TrackingAndLimitCycleDrawBothCurves) {
+  nlohmann::json walk = testing::synthetic_trajectory();
+  // the simulation's own fields: α and α̇ of each sample (from q and the stance tibia)
+  for (auto& s : walk["samples"]) {
+    s["alpha"] = s["q"][0];
+    s["alpha_dot"] = -0.5;
+  }
+  RenderOptions options;
+  options.width = 400;
+  options.height = 300;
+  for (const std::string& name : simulation_plot_names()) {
+    const Image image = testing::decode_png(render_simulation_plot_png(name, simulation_of(walk), walk, options));
+    EXPECT_EQ(image.width, 400) << name;
+    EXPECT_EQ(image.height, 300) << name;
+    // the simulated series' colour is drawn
+    const Rgba colour = name == "tracking" ? style::kSeries[0] : style::kLegA;
+    EXPECT_GT(testing::count_pixels(image, [&](std::array<std::uint8_t, 4> p) { return testing::distance(p, colour) < 30; }), 50u) << name;
+  }
+  EXPECT_THROW(render_simulation_plot_png("nope", simulation_of(walk), walk, options), FieldError);
+}
+
+}  // namespace
+}  // namespace gaitsynth::render
