@@ -3,7 +3,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "engine/gait_detail.hpp"
+#include "engine/support_phases.hpp"
 #include "engine/trajectory.hpp"
 
 namespace gaitsynth {

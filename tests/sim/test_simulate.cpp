@@ -52,9 +52,15 @@ TEST(Simulate, OpenLoopFeedForwardFollowsThePlanAtFirst) {
     // the sample nearest in time
     const TrajectorySample& p = plan.samples[static_cast<size_t>(std::lround(sim.t / 0.005))];
     ASSERT_NEAR(p.t, sim.t, 1e-3);
-    double err = 0;
-    for (int j = 0; j < 4; ++j) err = std::max(err, std::abs(sim.joint_angles[j] - p.joint_angles[j]));
-    const double bound = 0.5 * (1.0 / 0.83) * sim.t * sim.t + 2e-4;  // + the 1 ms sampling offset
+    double err = 0, rate = 0;
+    for (int j = 0; j < 4; ++j) {
+      err = std::max(err, std::abs(sim.joint_angles[j] - p.joint_angles[j]));
+      rate = std::max(rate, std::abs(p.joint_rates[j]));
+    }
+    // + the joints' motion over the offset between the two sampling instants, + 0.2 mrad, + a drift
+    // of 0.04 rad/s: the soft contact lets the stance foot settle into the ground under its
+    // initial 270 N during the first contact time constants, which the pinned plan does not do
+    const double bound = 0.5 * (1.0 / 0.83) * sim.t * sim.t + rate * std::abs(sim.t - p.t) + 2e-4 + 0.04 * sim.t;
     EXPECT_LT(err, bound) << "t = " << sim.t;
     // smooth growth: no jump between samples
     EXPECT_LT(std::abs(err - previous), 2e-3) << "t = " << sim.t;
