@@ -19,6 +19,7 @@ void register_render_command(CLI::App& app, Action& action);    // render
 #endif
 #ifdef GAITSYNTH_HAS_SERVER
 void register_serve_command(CLI::App& app, Action& action);     // serve
+void register_worker_command(CLI::App& app, Action& action);    // worker
 #endif
 
 }  // namespace gaitsynth::app

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef GAITSYNTH_HAS_SERVER
   register_serve_command(app, action);
+  register_worker_command(app, action);
 #endif
   try {
     app.parse(argc, argv);

@@ -92,13 +92,25 @@ const std::vector<ConfigField>& config_fields() {
                     c.data_dir = t;
                     return "";
                   }},
+      ConfigField{"--store", "GAITSYNTH_STORE", "", "postgresql://...",
+                  "shared PostgreSQL store (libpq URL) for several serve and worker processes; empty: SQLite in --data",
+                  [](const ServerConfig& c) { return c.store.empty() ? std::string() : std::string("(set)"); },
+                  [](ServerConfig& c, const std::string& t) -> std::string {
+                    if (!t.empty() && t.rfind("postgresql://", 0) != 0 && t.rfind("postgres://", 0) != 0)
+                      return "must be a postgresql:// URL, got \"" + t.substr(0, 40) + "\"";
+                    c.store = t;
+                    return "";
+                  }},
+      GS_REAL("--lease", "GAITSYNTH_LEASE", "s", 0.5, 3600, lease_s,
+              "lease of a running job in the shared queue, renewed every third of it; a job whose worker stops renewing runs again after it"),
       ConfigField{"--web", "GAITSYNTH_WEB", "", "directory", "static front-end served at / (default: the source tree's web/)",
                   [](const ServerConfig& c) { return c.web_dir; },
                   [](ServerConfig& c, const std::string& t) -> std::string {
                     c.web_dir = t;
                     return "";
                   }},
-      GS_INT("--workers", "GAITSYNTH_WORKERS", "threads", 1, 64, workers, "optimization worker threads"),
+      GS_INT("--workers", "GAITSYNTH_WORKERS", "threads", 0, 64, workers,
+             "optimization worker threads; 0 (with --store): an API front end, `gaitsynth worker` runs the jobs"),
       GS_INT("--queue-length", "GAITSYNTH_QUEUE_LENGTH", "jobs", 1, 100000, queue_length,
              "jobs waiting for a worker; beyond it POST answers 503 with Retry-After"),
       ConfigField{"--token", "GAITSYNTH_TOKEN", "", "8 to 256 printable characters",
@@ -136,7 +148,7 @@ const std::vector<ConfigField>& config_fields() {
       GS_INT("--max-body", "GAITSYNTH_MAX_BODY", "bytes", 1024, 16777216, max_body_bytes,
              "largest request body; larger ones get 413 before being read"),
       GS_INT("--max-attempts", "GAITSYNTH_MAX_ATTEMPTS", "starts", 1, 100, max_attempts,
-             "a job interrupted by a crash is re-queued until it has been started this many times, then failed"),
+             "a job interrupted by a crash (or whose lease expired) is re-queued until it has been started this many times, then failed"),
       ConfigField{"--shutdown", "GAITSYNTH_SHUTDOWN", "", "finish, requeue, cancel",
                   "running jobs on SIGTERM/SIGINT: finish (within --shutdown-grace, then re-queue), requeue, cancel",
                   [](const ServerConfig& c) { return c.shutdown; },
@@ -178,6 +190,8 @@ const std::vector<ConfigField>& config_fields() {
 #undef GS_REAL
 
 std::string check_config(const ServerConfig& c) {
+  if (c.workers == 0 && c.store.empty())
+    return "--workers: 0 needs --store (with SQLite no other process can run the jobs), got 0";
   if (c.max_streams >= c.http_threads)
     return "--max-streams: must be below --http-threads (" + std::to_string(c.http_threads) +
            ") so that streams cannot take every HTTP thread, got " + std::to_string(c.max_streams);

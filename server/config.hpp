@@ -23,8 +23,10 @@ struct ServerConfig {
   int port = 8080;                // 0: any free port (see port_file)
   std::string port_file;          // when set, the bound port is written here once listening
   std::string data_dir = "data";  // holds gaitsynth.db (SQLite, WAL)
+  std::string store;              // postgresql://... : the shared store instead of data_dir
+  double lease_s = 30;            // queue lease of a running job (shared store)
   std::string web_dir;            // static front-end; default: the source tree's web/
-  int workers = 1;                // optimization threads
+  int workers = 1;                // optimization threads (0: an API front end of a shared store)
   int queue_length = 64;          // jobs waiting for a worker before 503
   std::string token;              // bearer token required on /v1/* and /metrics when set
   std::string log_level = "info";

@@ -9,6 +9,7 @@
 #include "server/http_util.hpp"
 #include "server/job_document.hpp"
 #include "server/log.hpp"
+#include "server/shared_jobs.hpp"
 
 namespace gaitsynth::server {
 
@@ -37,13 +38,16 @@ constexpr auto kPersistInterval = std::chrono::seconds(1);
 }  // namespace
 
 JobManager::JobManager(Storage& storage, const ServerConfig& config, Metrics& metrics, ArtifactCache& cache)
-    : storage_(storage), config_(config), metrics_(metrics), cache_(cache) {}
+    : storage_(storage), config_(config), metrics_(metrics), cache_(cache) {
+  if (!config.store.empty()) shared_ = std::make_unique<SharedJobs>(storage, config, metrics);
+}
 
 JobManager::~JobManager() {
-  if (!workers_.empty() || watchdog_.joinable()) shutdown(ShutdownMode::kRequeue, 0);
+  if (!workers_.empty() || watchdog_.joinable() || shared_) shutdown(ShutdownMode::kRequeue, 0);
 }
 
 RecoveryReport JobManager::start() {
+  if (shared_) return shared_->start();
   const RecoveryReport report = storage_.recover_interrupted(config_.max_attempts, now_ms());
   metrics_.jobs_recovered += static_cast<long>(report.requeued.size() + report.failed.size() + report.cancelled.size());
   for (const auto& id : report.requeued) log_event(spdlog::level::warn, "job_recovered", {{"id", id}, {"status", "queued"}});
@@ -87,6 +91,14 @@ json JobManager::resolve_warm_start(const std::string& id) {
 
 JobRecord JobManager::submit(const JobRequest& request) {
   json warm = request.warm_start.empty() ? json(nullptr) : resolve_warm_start(request.warm_start);
+  if (shared_) {
+    if (stopping_) {
+      ApiError e(503, "shutting_down", "the server is shutting down; submit again after it restarts");
+      e.retry_after_s = 10;
+      throw e;
+    }
+    return shared_->submit(request, std::move(warm));
+  }
   std::lock_guard submit_lock(submit_mutex_);
   {
     std::lock_guard lock(mutex_);
@@ -130,6 +142,7 @@ JobRecord JobManager::snapshot_locked(const ActiveJob& job) const {
 }
 
 std::optional<JobRecord> JobManager::get(const std::string& id) {
+  if (shared_) return shared_->get(id);
   std::uint64_t deletions;
   {
     std::lock_guard lock(mutex_);
@@ -161,6 +174,7 @@ JobPage JobManager::list(const ListQuery& query) {
 }
 
 JobRecord JobManager::cancel(const std::string& id) {
+  if (shared_) return shared_->cancel(id);
   std::unique_lock lock(mutex_);
   const auto it = active_.find(id);
   if (it == active_.end()) {
@@ -203,6 +217,12 @@ JobRecord JobManager::cancel(const std::string& id) {
 }
 
 void JobManager::remove(const std::string& id) {
+  if (shared_) {
+    shared_->remove(id);
+    ++deletions_;
+    cache_.erase_prefix(id + "/");
+    return;
+  }
   std::lock_guard submit_lock(submit_mutex_);
   {
     std::lock_guard lock(mutex_);
@@ -222,6 +242,11 @@ void JobManager::remove(const std::string& id) {
 }
 
 JobSnapshot JobManager::wait_for_change(const std::string& id, std::uint64_t seen, std::chrono::milliseconds timeout) {
+  if (shared_) {
+    JobSnapshot snap;
+    shared_->wait_for_change(id, seen, timeout, snap.version, snap.job, stopping_);
+    return snap;
+  }
   const auto deadline = Clock::now() + timeout;
   std::unique_lock lock(mutex_);
   while (true) {
@@ -237,11 +262,15 @@ JobSnapshot JobManager::wait_for_change(const std::string& id, std::uint64_t see
 }
 
 std::size_t JobManager::queue_length() const {
+  if (shared_) return shared_->queue_length();
   std::lock_guard lock(mutex_);
   return queue_.size();
 }
 
+long JobManager::claims() const { return shared_ ? shared_->claims() : 0; }
+
 int JobManager::busy_workers() const {
+  if (shared_) return shared_->busy_workers();
   std::lock_guard lock(mutex_);
   return running_;
 }
@@ -457,6 +486,10 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
 
 void JobManager::shutdown(ShutdownMode mode, double grace_s) {
   stopping_ = true;
+  if (shared_) {
+    shared_->shutdown(mode, grace_s);
+    return;
+  }
   {
     std::lock_guard lock(mutex_);
     workers_stop_ = true;

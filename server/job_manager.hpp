@@ -27,6 +27,8 @@
 
 namespace gaitsynth::server {
 
+class SharedJobs;
+
 // A job as an SSE stream sees it: `version` changes whenever the job does.
 struct JobSnapshot {
   std::uint64_t version = 0;
@@ -71,6 +73,8 @@ class JobManager {
   int busy_workers() const;
   // Seconds a client should wait before submitting again when the queue is full.
   int retry_after_s() const;
+  // Jobs this process's workers took from a shared store's queue (0 with SQLite).
+  long claims() const;
 
  private:
   enum class StopReason { kNone, kUser, kDeadline, kShutdownRequeue, kShutdownCancel };
@@ -117,6 +121,8 @@ class JobManager {
   std::atomic<bool> workers_stop_{false};
   std::vector<std::thread> workers_;
   std::thread watchdog_;
+  // With a shared store (--store) every call goes there instead (server/shared_jobs.hpp).
+  std::unique_ptr<SharedJobs> shared_;
 };
 
 }  // namespace gaitsynth::server

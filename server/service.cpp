@@ -57,6 +57,12 @@ void add_collectors(Metrics& metrics, Storage& storage, JobManager& jobs, Artifa
     out += "gaitsynth_workers_busy " + std::to_string(jobs.busy_workers()) + "\n";
     out += "# HELP gaitsynth_cache_bytes Bytes held by the artefact cache.\n# TYPE gaitsynth_cache_bytes gauge\n";
     out += "gaitsynth_cache_bytes " + std::to_string(cache.bytes()) + "\n";
+    out += "# HELP gaitsynth_leases_expired_total Leases of dead or stalled workers this process took back.\n"
+           "# TYPE gaitsynth_leases_expired_total counter\n";
+    out += "gaitsynth_leases_expired_total " + std::to_string(storage.leases_expired()) + "\n";
+    out += "# HELP gaitsynth_claims_total Jobs this process's workers took from the queue.\n"
+           "# TYPE gaitsynth_claims_total counter\n";
+    out += "gaitsynth_claims_total " + std::to_string(jobs.claims()) + "\n";
   });
 }
 
@@ -74,7 +80,7 @@ int run_service(ServerConfig config) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
 
-  const auto storage = open_sqlite_storage(config.data_dir);
+  const auto storage = open_storage(config.store, config.data_dir);
   Metrics metrics;
   ArtifactCache cache(static_cast<std::size_t>(config.cache_bytes), metrics);
   JobManager jobs(*storage, config, metrics, cache);
@@ -91,7 +97,8 @@ int run_service(ServerConfig config) {
   log_event(spdlog::level::info, "listening",
             {{"host", config.host},
              {"port", port},
-             {"data", config.data_dir},
+             {"data", config.store.empty() ? config.data_dir : std::string("(shared store)")},
+             {"store", storage->backend()},
              {"workers", config.workers},
              {"queue_length", config.queue_length},
              {"requeued", recovered.requeued.size()},

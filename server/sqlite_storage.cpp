@@ -8,10 +8,16 @@
 
 #include <cstring>
 #include <filesystem>
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 
 #include "server/http_util.hpp"
+#include "server/migrations.hpp"
 #include "server/storage.hpp"
 
 namespace gaitsynth::server {
@@ -19,32 +25,6 @@ namespace gaitsynth::server {
 namespace {
 
 using json = nlohmann::json;
-
-constexpr const char* kSchemaV1 = R"sql(
-CREATE TABLE jobs (
-  seq INTEGER PRIMARY KEY AUTOINCREMENT,
-  id TEXT NOT NULL UNIQUE,
-  kind TEXT NOT NULL CHECK (kind IN ('optimize', 'sweep')),
-  status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
-  request TEXT NOT NULL,
-  warm_start_parameters TEXT,
-  created_at INTEGER NOT NULL,
-  started_at INTEGER,
-  finished_at INTEGER,
-  attempts INTEGER NOT NULL DEFAULT 0,
-  progress TEXT,
-  summary TEXT,
-  error TEXT,
-  cancel_requested INTEGER NOT NULL DEFAULT 0
-);
-CREATE INDEX jobs_by_status ON jobs (status, seq);
-CREATE TABLE results (
-  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
-  document TEXT NOT NULL,
-  etag TEXT NOT NULL
-);
-PRAGMA user_version = 1;
-)sql";
 
 constexpr const char* kJobColumns =
     "seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at, attempts, progress, "
@@ -186,6 +166,7 @@ class SqliteStorage final : public Storage {
     bind_mutable(s, job, 7);
     s.run();
     job.seq = sqlite3_last_insert_rowid(writer_);
+    if (job.status == JobStatus::kQueued) signal_locked("queued");
   }
 
   void update(const JobRecord& job) override {
@@ -275,6 +256,172 @@ class SqliteStorage final : public Storage {
     std::lock_guard lock(write_mutex_);
     sqlite3_wal_checkpoint_v2(writer_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
   }
+
+  // --- the shared queue, in one process: the write mutex makes each step atomic -------------
+  std::optional<ClaimedJob> claim(const std::string& worker, double lease_s) override {
+    std::lock_guard lock(write_mutex_);
+    const TimestampMs now = now_ms();
+    std::string id;
+    {
+      Statement s(writer_, "SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1");
+      if (!s.step()) return std::nullopt;
+      id = s.text(0);
+    }
+    ClaimedJob claimed;
+    claimed.lease_token = random_token();
+    {
+      Statement s(writer_,
+                  "UPDATE jobs SET status = 'running', attempts = attempts + 1, started_at = ?1, progress = NULL, "
+                  "lease_token = ?2, lease_expires_at = ?3, worker = ?4 WHERE id = ?5 AND status = 'queued'");
+      s.bind(1, now).bind(2, claimed.lease_token).bind(3, now + lease_ms(lease_s)).bind(4, worker).bind(5, id).run();
+    }
+    Statement s(writer_, (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?1").c_str());
+    s.bind(1, id);
+    s.step();
+    claimed.record = job_from_row(s);
+    return claimed;
+  }
+
+  LeaseState renew(const std::string& id, const std::string& token, double lease_s) override {
+    std::lock_guard lock(write_mutex_);
+    Statement s(writer_,
+                "UPDATE jobs SET lease_expires_at = ?1 WHERE id = ?2 AND status = 'running' AND lease_token = ?3 "
+                "RETURNING cancel_requested");
+    s.bind(1, now_ms() + lease_ms(lease_s)).bind(2, id).bind(3, token);
+    LeaseState state;
+    if (s.step()) {
+      state.held = true;
+      state.cancel_requested = s.integer(0) != 0;
+    }
+    return state;
+  }
+
+  bool save_progress(const std::string& id, const std::string& token, const json& progress) override {
+    std::lock_guard lock(write_mutex_);
+    Statement s(writer_, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND status = 'running' AND lease_token = ?3");
+    s.bind_json(1, progress).bind(2, id).bind(3, token).run();
+    const bool held = sqlite3_changes(writer_) == 1;
+    if (held) signal_locked("job:" + id);
+    return held;
+  }
+
+  bool complete(const JobRecord& job, const std::string& token, const std::string* result_document) override {
+    std::lock_guard lock(write_mutex_);
+    exec(writer_, "BEGIN IMMEDIATE");
+    try {
+      Statement s(writer_,
+                  "UPDATE jobs SET status = ?1, finished_at = ?2, progress = ?3, summary = ?4, error = ?5, "
+                  "lease_token = NULL, lease_expires_at = NULL WHERE id = ?6 AND status = 'running' AND lease_token = ?7");
+      s.bind(1, std::string(to_string(job.status))).bind_time(2, job.finished_at).bind_json(3, job.progress);
+      s.bind_json(4, job.summary);
+      if (job.error.empty()) s.bind_null(5);
+      else s.bind(5, job.error);
+      s.bind(6, job.id).bind(7, token).run();
+      if (sqlite3_changes(writer_) != 1) {  // the lease is someone else's now: write nothing
+        exec(writer_, "ROLLBACK");
+        return false;
+      }
+      if (result_document) {
+        Statement r(writer_, "INSERT OR REPLACE INTO results (job_id, document, etag) VALUES (?1, ?2, ?3)");
+        r.bind(1, job.id).bind(2, *result_document).bind(3, strong_etag(*result_document)).run();
+      }
+      exec(writer_, "COMMIT");
+    } catch (...) {
+      sqlite3_exec(writer_, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+    signal_locked("job:" + job.id);
+    return true;
+  }
+
+  bool release(const std::string& id, const std::string& token, const std::string& note) override {
+    std::lock_guard lock(write_mutex_);
+    Statement s(writer_,
+                "UPDATE jobs SET status = 'queued', attempts = MAX(attempts - 1, 0), started_at = NULL, progress = NULL, "
+                "error = ?1, lease_token = NULL, lease_expires_at = NULL, worker = NULL "
+                "WHERE id = ?2 AND status = 'running' AND lease_token = ?3");
+    s.bind(1, note).bind(2, id).bind(3, token).run();
+    const bool held = sqlite3_changes(writer_) == 1;
+    if (held) signal_locked("queued");
+    return held;
+  }
+
+  bool cancel_queued(const std::string& id, const std::string& reason) override {
+    std::lock_guard lock(write_mutex_);
+    Statement s(writer_,
+                "UPDATE jobs SET status = 'cancelled', cancel_requested = 1, finished_at = ?1, error = ?2 "
+                "WHERE id = ?3 AND status = 'queued'");
+    s.bind(1, now_ms()).bind(2, reason).bind(3, id).run();
+    const bool done = sqlite3_changes(writer_) == 1;
+    if (done) signal_locked("job:" + id);
+    return done;
+  }
+
+  RecoveryReport reclaim_expired(int max_attempts) override {
+    std::lock_guard lock(write_mutex_);
+    RecoveryReport report;
+    const TimestampMs now = now_ms();
+    exec(writer_, "BEGIN IMMEDIATE");
+    try {
+      struct Expired {
+        std::string id, worker;
+        int attempts;
+        bool cancel;
+      };
+      std::vector<Expired> expired;
+      {
+        Statement s(writer_,
+                    "SELECT id, COALESCE(worker, ''), attempts, cancel_requested FROM jobs WHERE status = 'running' "
+                    "AND (lease_expires_at IS NULL OR lease_expires_at < ?1) ORDER BY seq");
+        s.bind(1, now);
+        while (s.step()) expired.push_back({s.text(0), s.text(1), static_cast<int>(s.integer(2)), s.integer(3) != 0});
+      }
+      for (const Expired& e : expired) {
+        const std::string why = "lease expired: worker " + (e.worker.empty() ? std::string("?") : e.worker) +
+                                " stopped renewing it (attempt " + std::to_string(e.attempts) + " of " +
+                                std::to_string(max_attempts) + ")";
+        const char* status = e.cancel ? "cancelled" : e.attempts < max_attempts ? "queued" : "failed";
+        Statement s(writer_,
+                    "UPDATE jobs SET status = ?1, finished_at = ?2, started_at = ?3, progress = NULL, error = ?4, "
+                    "lease_token = NULL, lease_expires_at = NULL, worker = NULL WHERE id = ?5");
+        s.bind(1, std::string(status));
+        if (e.cancel || e.attempts >= max_attempts) s.bind(2, now);
+        else s.bind_null(2);
+        s.bind_null(3);
+        s.bind(4, why + (e.cancel ? "; it had been cancelled" : e.attempts < max_attempts ? "; re-queued"
+                                                                                          : "; not retried, the attempts are used up"));
+        s.bind(5, e.id).run();
+        (e.cancel ? report.cancelled : e.attempts < max_attempts ? report.requeued : report.failed).push_back(e.id);
+      }
+      exec(writer_, "COMMIT");
+    } catch (...) {
+      sqlite3_exec(writer_, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+    leases_expired_ += static_cast<long>(report.requeued.size() + report.failed.size() + report.cancelled.size());
+    if (!report.requeued.empty()) signal_locked("queued");
+    return report;
+  }
+
+  void notify(const std::string& payload) override {
+    std::lock_guard lock(write_mutex_);
+    signal_locked(payload);
+  }
+
+  std::vector<std::string> wait_for_event(std::chrono::milliseconds timeout) override {
+    // Like a LISTEN connection per thread: a thread sees every event since its first call.
+    thread_local std::map<const SqliteStorage*, std::uint64_t> seen_by_thread;
+    std::unique_lock lock(event_mutex_);
+    const auto [it, first_call] = seen_by_thread.try_emplace(this, event_count_);
+    std::uint64_t& seen = it->second;
+    event_cv_.wait_for(lock, timeout, [&] { return event_count_ != seen; });
+    const std::size_t fresh = static_cast<std::size_t>(std::min<std::uint64_t>(event_count_ - seen, events_.size()));
+    seen = event_count_;
+    return std::vector<std::string>(events_.end() - static_cast<std::ptrdiff_t>(fresh), events_.end());
+  }
+
+  long leases_expired() const override { return leases_expired_.load(); }
+  const char* backend() const override { return "sqlite"; }
 
   std::optional<JobRecord> job(const std::string& id) override {
     Reader r(*this);
@@ -380,16 +527,26 @@ class SqliteStorage final : public Storage {
       s.step();
       if (s.integer(0) != 0)
         throw std::runtime_error("the database " + path_ + " has tables but no gaitsynth schema version");
+    }
+    for (const Migration& m : migrations()) {
+      if (m.version <= version) continue;
+      if (m.sqlite_rebuilds_tables) exec(writer_, "PRAGMA foreign_keys = OFF");
       exec(writer_, "BEGIN IMMEDIATE");
       try {
-        exec(writer_, kSchemaV1);
+        exec(writer_, std::string(m.sqlite).c_str());
+        exec(writer_, ("PRAGMA user_version = " + std::to_string(m.version)).c_str());
+        if (m.sqlite_rebuilds_tables) {
+          Statement check(writer_, "PRAGMA foreign_key_check");
+          if (check.step()) throw std::runtime_error("migration " + std::to_string(m.version) + " broke a reference");
+        }
         exec(writer_, "COMMIT");
       } catch (...) {
         sqlite3_exec(writer_, "ROLLBACK", nullptr, nullptr, nullptr);
+        if (m.sqlite_rebuilds_tables) sqlite3_exec(writer_, "PRAGMA foreign_keys = ON", nullptr, nullptr, nullptr);
         throw;
       }
+      if (m.sqlite_rebuilds_tables) exec(writer_, "PRAGMA foreign_keys = ON");
     }
-    // Later versions: `if (version < 2) { ALTER ...; PRAGMA user_version = 2; }` in one transaction.
   }
 
   // Columns 7.. of INSERT, or the SET list of UPDATE, in one order.
@@ -409,6 +566,25 @@ class SqliteStorage final : public Storage {
     bind_mutable(s, job, 2);
     s.bind(9, job.id).run();
   }
+
+  static std::int64_t lease_ms(double lease_s) { return static_cast<std::int64_t>(lease_s * 1000.0); }
+
+  // notify() in one process: the last few payloads and a counter that waiters compare.
+  void signal_locked(const std::string& payload) {
+    {
+      std::lock_guard lock(event_mutex_);
+      events_.push_back(payload);
+      if (events_.size() > 64) events_.pop_front();
+      ++event_count_;
+    }
+    event_cv_.notify_all();
+  }
+
+  std::mutex event_mutex_;
+  std::condition_variable event_cv_;
+  std::deque<std::string> events_;
+  std::uint64_t event_count_ = 0;
+  std::atomic<long> leases_expired_{0};
 
   std::string path_;
   int lock_fd_ = -1;

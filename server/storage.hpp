@@ -3,6 +3,7 @@
 // share the work. Only the JobManager writes (one place); the HTTP layer only reads.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -37,6 +38,17 @@ struct RecoveryReport {
   std::vector<std::string> cancelled;
 };
 
+// A job taken from the queue by a worker: the record as claimed and the lease it holds.
+struct ClaimedJob {
+  JobRecord record;
+  std::string lease_token;  // 32 hex digits, new at every claim
+};
+
+struct LeaseState {
+  bool held = false;
+  bool cancel_requested = false;
+};
+
 class Storage {
  public:
   virtual ~Storage() = default;
@@ -69,13 +81,62 @@ class Storage {
   virtual std::map<JobStatus, long> count_by_status() = 0;
 
   virtual int schema_version() const = 0;
+
+  // --- the shared queue (docs/scale-out.md) --------------------------------------------------
+  // The jobs table is the queue: any number of workers, in this process or on other machines,
+  // take jobs from it. A claim gives the worker a lease (an expiry and a random token) that it
+  // renews while it works; a job whose lease expired is taken back by reclaim_expired(). Every
+  // write a worker makes about its job names the token and is refused (false) once the lease has
+  // gone to someone else, so a paused or cut-off worker cannot overwrite its successor. Lease
+  // times are kept on the store's clock (the PostgreSQL server's), never the worker's.
+
+  // Takes the oldest queued job: running, attempts + 1, a fresh lease of `lease_s` held by
+  // `worker`. nullopt when nothing is queued. Never hands one job to two callers.
+  virtual std::optional<ClaimedJob> claim(const std::string& worker, double lease_s) = 0;
+  // Extends the lease; `held` false when the lease is no longer this token's (expired and taken
+  // again, finished, deleted). Also reports a cancel request so that the worker can stop.
+  virtual LeaseState renew(const std::string& id, const std::string& token, double lease_s) = 0;
+  // The job's progress, only while `token` holds the lease.
+  virtual bool save_progress(const std::string& id, const std::string& token, const nlohmann::json& progress) = 0;
+  // Ends the job (status, finished_at, error, summary of `job`) and, when `result_document` is not
+  // null, stores the result in the same transaction; only while `token` holds the lease (false:
+  // a stale writer, nothing written).
+  virtual bool complete(const JobRecord& job, const std::string& token, const std::string* result_document) = 0;
+  // Hands the job back to the queue (a worker stopping): queued, the attempt not counted.
+  virtual bool release(const std::string& id, const std::string& token, const std::string& note) = 0;
+  // Cancels a job that is still queued (atomically: false when a worker claimed it meanwhile).
+  virtual bool cancel_queued(const std::string& id, const std::string& reason) = 0;
+  // Jobs whose lease expired: cancelled when a cancel had been asked for, re-queued while
+  // attempts < max_attempts, else failed with the reason.
+  virtual RecoveryReport reclaim_expired(int max_attempts) = 0;
+  // Wakes wait_for_event() in every process sharing this store (PostgreSQL NOTIFY); `payload` is a
+  // job id or another short word. A hint only: a waiter always polls as well.
+  virtual void notify(const std::string& payload) = 0;
+  // Waits up to `timeout` for a notify() from any process; returns the payloads seen (possibly
+  // none). Each calling thread gets its own listening connection.
+  virtual std::vector<std::string> wait_for_event(std::chrono::milliseconds timeout) = 0;
+  // How many leases reclaim_expired() took back since this process opened the store.
+  virtual long leases_expired() const = 0;
+  // "sqlite" or "postgresql"
+  virtual const char* backend() const = 0;
 };
 
 // Opens (creating if needed) `<data_dir>/gaitsynth.db`. Throws std::runtime_error with the reason
 // (unwritable directory, a database from a newer gaitsynth, corrupt file...).
 std::unique_ptr<Storage> open_sqlite_storage(const std::string& data_dir);
 
-// The schema version this build writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 1;
+// Connects to `url` (postgresql://user@host:port/db?…), applies the migrations and checks the
+// schema. Throws std::runtime_error with the reason (unreachable server, a newer schema...).
+std::unique_ptr<Storage> open_postgres_storage(const std::string& url);
+
+// Opens the store a --store / --data pair names: PostgreSQL when `store_url` is set, else SQLite
+// in `data_dir`.
+std::unique_ptr<Storage> open_storage(const std::string& store_url, const std::string& data_dir);
+
+// 32 random hex digits (lease tokens).
+std::string random_token();
+
+// The schema version this build writes (the last migration of server/migrations.cpp).
+inline constexpr int kSchemaVersion = 2;
 
 }  // namespace gaitsynth::server

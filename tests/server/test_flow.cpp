@@ -4,6 +4,7 @@
 #include <atomic>
 #include <sstream>
 
+#include "server/storage.hpp"
 #include "tests/server/server_process.hpp"
 
 namespace gaitsynth::server::test {
@@ -348,7 +349,7 @@ TEST(ServerFlow, RobotHealthMetricsAndIndex) {
 
   const json health = parse(c.Get("/healthz"));
   EXPECT_EQ(health["status"], "ok");
-  EXPECT_EQ(health["schema_version"], 1);
+  EXPECT_EQ(health["schema_version"], kSchemaVersion);
 
   const std::string id = submit(c, quick_job())["id"];
   wait_for(c, id, {"succeeded", "failed"});

@@ -1,0 +1,112 @@
+#include "server/migrations.hpp"
+
+#include "server/storage.hpp"
+
+namespace gaitsynth::server {
+
+namespace {
+
+constexpr std::string_view kV1Sqlite = R"sql(
+CREATE TABLE jobs (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  kind TEXT NOT NULL CHECK (kind IN ('optimize', 'sweep')),
+  status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  request TEXT NOT NULL,
+  warm_start_parameters TEXT,
+  created_at INTEGER NOT NULL,
+  started_at INTEGER,
+  finished_at INTEGER,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  progress TEXT,
+  summary TEXT,
+  error TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX jobs_by_status ON jobs (status, seq);
+CREATE TABLE results (
+  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  document TEXT NOT NULL,
+  etag TEXT NOT NULL
+);
+)sql";
+
+constexpr std::string_view kV1Postgres = R"sql(
+CREATE TABLE jobs (
+  seq BIGSERIAL PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  kind TEXT NOT NULL CONSTRAINT jobs_kind_check CHECK (kind IN ('optimize', 'sweep')),
+  status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  request TEXT NOT NULL,
+  warm_start_parameters TEXT,
+  created_at BIGINT NOT NULL,
+  started_at BIGINT,
+  finished_at BIGINT,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  progress TEXT,
+  summary TEXT,
+  error TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX jobs_by_status ON jobs (status, seq);
+CREATE TABLE results (
+  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  document TEXT NOT NULL,
+  etag TEXT NOT NULL
+);
+)sql";
+
+// The queue: a lease (token, expiry on the store's clock, holder) on running jobs, and a kind for
+// the cells of a study. The partial indexes keep the claim and the expiry scan on small indexes
+// however many finished jobs the table holds.
+constexpr std::string_view kV2Sqlite = R"sql(
+CREATE TABLE jobs_v2 (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  kind TEXT NOT NULL CHECK (kind IN ('optimize', 'sweep', 'study_cell')),
+  status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  request TEXT NOT NULL,
+  warm_start_parameters TEXT,
+  created_at INTEGER NOT NULL,
+  started_at INTEGER,
+  finished_at INTEGER,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  progress TEXT,
+  summary TEXT,
+  error TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  lease_token TEXT,
+  lease_expires_at INTEGER,
+  worker TEXT
+);
+INSERT INTO jobs_v2 (seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at,
+                     attempts, progress, summary, error, cancel_requested)
+  SELECT seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at, attempts,
+         progress, summary, error, cancel_requested FROM jobs;
+DROP TABLE jobs;
+ALTER TABLE jobs_v2 RENAME TO jobs;
+CREATE INDEX jobs_by_status ON jobs (status, seq);
+CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';
+CREATE INDEX jobs_leases ON jobs (lease_expires_at) WHERE status = 'running';
+)sql";
+
+constexpr std::string_view kV2Postgres = R"sql(
+ALTER TABLE jobs DROP CONSTRAINT jobs_kind_check;
+ALTER TABLE jobs ADD CONSTRAINT jobs_kind_check CHECK (kind IN ('optimize', 'sweep', 'study_cell'));
+ALTER TABLE jobs ADD COLUMN lease_token TEXT, ADD COLUMN lease_expires_at BIGINT, ADD COLUMN worker TEXT;
+CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';
+CREATE INDEX jobs_leases ON jobs (lease_expires_at) WHERE status = 'running';
+)sql";
+
+}  // namespace
+
+const std::vector<Migration>& migrations() {
+  static const std::vector<Migration> list = {
+      {1, "jobs and results", kV1Sqlite, kV1Postgres, false},
+      {2, "leases for the shared queue; study_cell jobs", kV2Sqlite, kV2Postgres, true},
+  };
+  static_assert(kSchemaVersion == 2, "kSchemaVersion is the last migration's version");
+  return list;
+}
+
+}  // namespace gaitsynth::server
