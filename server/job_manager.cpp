@@ -102,11 +102,9 @@ json JobManager::resolve_warm_start(const std::string& id) {
 JobRecord JobManager::submit(const JobRequest& request) {
   json warm = request.warm_start.empty() ? json(nullptr) : resolve_warm_start(request.warm_start);
   if (shared_) {
-    if (stopping_) {
-      ApiError e(503, "shutting_down", "the server is shutting down; submit again after it restarts");
-      e.retry_after_s = 10;
-      throw e;
-    }
+    if (stopping_)
+      throw JobError(JobErrorKind::kUnavailable, "shutting_down",
+                     "the server is shutting down; submit again after it restarts", "", 10);
     return shared_->submit(request, std::move(warm));
   }
   std::lock_guard submit_lock(submit_mutex_);

@@ -400,7 +400,13 @@ class PostgresStorage final : public Storage {
         drop_connection();
         throw std::runtime_error(std::string("postgresql: commit outcome unknown: ") + e.what());
       } catch (const pqxx::sql_error& e) {
-        throw std::runtime_error(std::string("postgresql: ") + e.what());
+        // A server shutting down ends its sessions with SQLSTATE 57P01..03, which the next use of
+        // the connection reports as an SQL error; class 08 is a connection failure.
+        const std::string state = e.sqlstate();
+        if (state.rfind("57P", 0) != 0 && state.rfind("08", 0) != 0)
+          throw std::runtime_error(std::string("postgresql: ") + e.what());
+        drop_connection();
+        if (attempt >= 1) throw std::runtime_error(std::string("postgresql: connection lost: ") + e.what());
       }
     }
   }

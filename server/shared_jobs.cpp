@@ -4,7 +4,7 @@
 
 #include "server/http_util.hpp"
 #include "server/log.hpp"
-#include "server/problem.hpp"
+#include "server/job_errors.hpp"
 
 namespace gaitsynth::server {
 
@@ -49,9 +49,8 @@ RecoveryReport SharedJobs::start() {
 JobRecord SharedJobs::submit(const JobRequest& request, json warm_start_parameters) {
   if (queue_length() >= static_cast<std::size_t>(config_.queue_length)) {
     metrics_.queue_rejected++;
-    ApiError e(503, "queue_full", "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later");
-    e.retry_after_s = 5;
-    throw e;
+    throw JobError(JobErrorKind::kQueueFull, "queue_full",
+                   "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later", "", 5);
   }
   JobRecord record;
   record.id = random_token();
@@ -70,9 +69,9 @@ std::optional<JobRecord> SharedJobs::get(const std::string& id) { return storage
 JobRecord SharedJobs::cancel(const std::string& id) {
   for (int round = 0; round < 3; ++round) {
     const auto stored = storage_.job(id);
-    if (!stored) throw not_found("there is no job " + id);
+    if (!stored) throw JobError(JobErrorKind::kNotFound, "not_found", "there is no job " + id);
     if (is_finished(stored->status))
-      throw ApiError(409, "already_finished",
+      throw JobError(JobErrorKind::kConflict, "already_finished",
                      "job " + id + " has already " +
                          (stored->status == JobStatus::kCancelled ? std::string("been cancelled")
                                                                   : std::string("finished: ") + to_string(stored->status)));
@@ -90,15 +89,15 @@ JobRecord SharedJobs::cancel(const std::string& id) {
     r.cancel_requested = true;
     return r;
   }
-  throw ApiError(409, "conflict", "job " + id + " changed while being cancelled; try again");
+  throw JobError(JobErrorKind::kConflict, "conflict", "job " + id + " changed while being cancelled; try again");
 }
 
 void SharedJobs::remove(const std::string& id) {
   const auto stored = storage_.job(id);
-  if (!stored) throw not_found("there is no job " + id);
+  if (!stored) throw JobError(JobErrorKind::kNotFound, "not_found", "there is no job " + id);
   if (!is_finished(stored->status))
-    throw ApiError(409, "job_active", "job " + id + " is " + to_string(stored->status) + "; cancel it before deleting it");
-  if (!storage_.remove(id)) throw not_found("there is no job " + id);
+    throw JobError(JobErrorKind::kConflict, "job_active", "job " + id + " is " + to_string(stored->status) + "; cancel it before deleting it");
+  if (!storage_.remove(id)) throw JobError(JobErrorKind::kNotFound, "not_found", "there is no job " + id);
   log_event(spdlog::level::info, "job_deleted", {{"id", id}});
 }
 

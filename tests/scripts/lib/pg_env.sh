@@ -10,11 +10,16 @@
 # listening on a free loopback port only, trust authentication on loopback, no fsync (a test
 # database is thrown away). The server is stopped, and the directory removed, when the driver exits
 # for whatever reason (an EXIT trap that chains any trap the driver set before).
+#
+# Optional, set before pg_start: PG_LISTEN (addresses, default 127.0.0.1), PG_TRUST_NET (a CIDR
+# whose clients are trusted besides loopback), PG_NETNS (a network namespace to run the server in).
 PG_BIN=${PG_BIN:-/usr/lib/postgresql/15/bin}
 PG_URL= PG_PORT= PG_DIR=
 
 pg_as_owner() {
-  if [ "$(id -u)" = 0 ]; then runuser -u postgres -- "$@"; else "$@"; fi
+  local prefix=()
+  [ -n "${PG_NETNS:-}" ] && prefix=(ip netns exec "$PG_NETNS")
+  if [ "$(id -u)" = 0 ]; then "${prefix[@]}" runuser -u postgres -- "$@"; else "${prefix[@]}" "$@"; fi
 }
 
 pg_free_port() {
@@ -56,7 +61,7 @@ pg_start() {
     return 1
   fi
   cat >>"$PG_DIR/data/postgresql.conf" <<CONF
-listen_addresses = '127.0.0.1'
+listen_addresses = '${PG_LISTEN:-127.0.0.1}'
 unix_socket_directories = '$PG_DIR'
 max_connections = 300
 shared_buffers = 32MB
@@ -64,6 +69,7 @@ fsync = off
 synchronous_commit = off
 full_page_writes = off
 CONF
+  [ -n "${PG_TRUST_NET:-}" ] && echo "host all all $PG_TRUST_NET trust" >>"$PG_DIR/data/pg_hba.conf"
   local attempt
   for attempt in 1 2 3; do
     PG_PORT=$(pg_free_port) || return 1
