@@ -67,9 +67,9 @@ speed_of() { awk -v i="$1" 'BEGIN { printf "%.3f", 0.24 + 0.002 * i }'; }
 submit() {  # port speed slow|quick -> id
   curl -sf -XPOST "http://127.0.0.1:$1/v1/jobs" -H 'Content-Type: application/json' -d "$(job_body "$2" "$3")" | jq -r .id
 }
-wait_for() {  # seconds condition-command...
-  local limit=$1; shift
-  for _ in $(seq 1 $((limit * 10))); do "$@" && return 0; sleep 0.1; done
+wait_for() {  # seconds 'condition' (evaluated again at every try)
+  local limit=$1 end=$((SECONDS + $1)); shift
+  while ((SECONDS < end)); do eval "$1" && return 0; sleep 0.1; done
   return 1
 }
 done_count() { sql "SELECT COUNT(*) FROM jobs WHERE status IN ('succeeded', 'failed', 'cancelled')"; }
@@ -98,7 +98,6 @@ catch_running_worker() {
   local name job
   for _ in $(seq 1 200); do
     name=$(sql "SELECT worker FROM jobs WHERE status = 'running' AND request LIKE '%multistart%' LIMIT 1")
-    [ -n "${SCALEOUT_DEBUG:-}" ] && echo "catch: [$name]" >&2
     if [ -n "$name" ] && [ -n "${pids[$name]:-}" ]; then
       kill -STOP "${pids[$name]}"
       job=$(sql "SELECT id FROM jobs WHERE status = 'running' AND worker = '$name' AND request LIKE '%multistart%'")
@@ -126,7 +125,7 @@ fi
 
 # 2. PostgreSQL stopped and started again while jobs run
 submit_range "$third" $((2 * third - 1))
-wait_for 30 test -n "$(sql "SELECT id FROM jobs WHERE status = 'running' AND request LIKE '%multistart%'")" ||
+wait_for 30 '[ -n "$(sql "SELECT id FROM jobs WHERE status = '"'"'running'"'"' AND request LIKE '"'"'%multistart%'"'"'")" ]' ||
   fail "nothing running before the restart"
 before=$(done_count)
 pg_restart 1 && pass "PostgreSQL restarted while jobs were running ($before of $((2 * third)) finished)"
@@ -135,7 +134,7 @@ pg_restart 1 && pass "PostgreSQL restarted while jobs were running ($before of $
 submit_range $((2 * third)) $((JOBS - 1))
 pass "$JOBS jobs submitted through both API processes"
 if read -r paused_worker paused_job < <(catch_running_worker); then
-  if wait_for 90 test "$(sql "SELECT status FROM jobs WHERE id = '$paused_job'")" = succeeded; then
+  if wait_for 90 '[ "$(sql "SELECT status FROM jobs WHERE id = '"'"'$paused_job'"'"'")" = succeeded ]'; then
     redone_by=$(sql "SELECT worker FROM jobs WHERE id = '$paused_job'")
     [ "$redone_by" != "$paused_worker" ] && pass "$paused_worker paused with SIGSTOP on $paused_job; redone by $redone_by" ||
       fail "redone by the paused worker itself"
@@ -147,9 +146,9 @@ else
   fail "no worker was caught running a job to pause"
 fi
 
-wait_for 150 test "$(done_count)" -ge "$JOBS" || fail "only $(done_count) of $JOBS jobs finished"
+wait_for 150 '[ "$(done_count)" -ge "$JOBS" ]' || fail "only $(done_count) of $JOBS jobs finished"
 if [ -n "${paused_job:-}" ]; then
-  wait_for 20 grep -q "\"result_refused\".*$paused_job\|$paused_job.*\"result_refused\"" "$work/$paused_worker.log" &&
+  wait_for 20 'grep -q "result_refused.*$paused_job\|$paused_job.*result_refused" "$work/$paused_worker.log"' &&
     pass "$paused_worker's late result for $paused_job was refused (lease token)" ||
     fail "$paused_worker logged no refused result for $paused_job"
 fi
