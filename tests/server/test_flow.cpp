@@ -6,6 +6,7 @@
 #include <sstream>
 #include <thread>
 
+#include "server/storage.hpp"
 #include "tests/server/server_process.hpp"
 
 namespace gaitsynth::server::test {
@@ -351,7 +352,7 @@ TEST(ServerFlow, RobotHealthMetricsAndIndex) {
 
   const json health = parse(c.Get("/healthz"));
   EXPECT_EQ(health["status"], "ok");
-  EXPECT_EQ(health["schema_version"], 1);
+  EXPECT_EQ(health["schema_version"], kSchemaVersion);
 
   const std::string id = submit(c, quick_job())["id"];
   wait_for(c, id, {"succeeded", "failed"});
