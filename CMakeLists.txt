@@ -39,7 +39,7 @@ add_library(gaitsynth_engine STATIC ${ENGINE_SOURCES})
 target_include_directories(gaitsynth_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gaitsynth_engine PUBLIC Eigen3::Eigen NLopt::nlopt Threads::Threads)
 
-# --- engine_io: the SPEC's JSON documents, shared by the CLI and the server --------------------
+# --- engine_io: the JSON documents, shared by the CLI and the server --------------------
 file(GLOB ENGINE_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/io/*.cpp)
 add_library(gaitsynth_engine_io STATIC ${ENGINE_IO_SOURCES})
 target_link_libraries(gaitsynth_engine_io PUBLIC gaitsynth_engine nlohmann_json::nlohmann_json)

@@ -5,7 +5,7 @@
 
 namespace gaitsynth::app {
 
-// Exit codes shared by every subcommand (SPEC §5).
+// Exit codes shared by every subcommand (docs/api.md §3).
 constexpr int kExitOk = 0;
 constexpr int kExitNotFeasible = 1;
 constexpr int kExitUsage = 2;

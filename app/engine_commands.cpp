@@ -1,4 +1,4 @@
-// `gaitsynth robot | evaluate | optimize | sweep` (SPEC §5).
+// `gaitsynth robot | evaluate | optimize | sweep` (docs/api.md §3).
 #include <cmath>
 #include <cstdio>
 #include <fstream>

@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    // One line naming the argument, exit code 2 (SPEC §5).
+    // One line naming the argument, exit code 2 (docs/api.md §3).
     std::cerr << "gaitsynth: " << e.what() << "\n";
     return kExitUsage;
   }

@@ -1,4 +1,4 @@
-// `gaitsynth render` (SPEC §5): a stick-figure frame (PNG), the animation (GIF) or one of the
+// `gaitsynth render` (docs/api.md §3): a stick-figure frame (PNG), the animation (GIF) or one of the
 // paper's plots (PNG), from a trajectory document, or for `--plot criterion-speed` from one or two
 // sweep documents.
 #include <cstdint>

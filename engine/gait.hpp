@@ -2,7 +2,7 @@
 // fixed by 18 parameters (§3.3), and its evaluation: durations, criterion (24) and the constraint
 // vector g(p) ≤ 0 of (16)–(22), with exact gradients by automatic differentiation.
 //
-// How the paper's gaps (SPEC §1) are resolved:
+// How the paper's gaps (docs/method.md §11) are resolved:
 // - p[11] is α̇_fss (the paper prints α_fss). SS integration also yields α̇ at the end of SS, so the
 //   two are tied by the equality constraint `ss_end_velocity` (= 0 at every solution). DS starts from
 //   the parameter, which keeps DS computable when SS is not (the constraint levels below).
@@ -11,7 +11,7 @@
 //   and continuous in configuration by construction; velocities are continuous by construction at
 //   DS → SS (α̇_fds = α̇_iss, δ*_fds = δ*_iss) and at SS → DS through the equality above.
 // - Swing-foot clearance: y(α) ≥ y_max (1 − x²/d²), x measured from the stance foot.
-// - θ (the trunk parameters) is the torso's absolute angle, SPEC `angles.torso` (π/2 upright).
+// - θ (the trunk parameters) is the torso's absolute angle, `angles.torso` (docs/method.md §2) (π/2 upright).
 // - Levels: 0 configurations exist (reach of the three configurations, α decreasing over each
 //   phase, T_ds ≥ 1 ms); 1 reach along DS; 2 joint stops everywhere; 3 α̇ < 0 along DS (17); 4 f > 0 (19) and
 //   α̇ < 0 along SS (18); 5 the rest: motor template and joint rates (20), normal forces and
@@ -39,7 +39,7 @@ struct EvaluationSettings {
   int ss_intervals = 32;          // Chebyshev intervals over SS (nodes = intervals + 1)
   int ds_intervals = 12;          // over DS
   // Coulomb friction sign(ω) replaced by ω/√(ω²+ε²) when ε > 0 (the paper's suggested smoothing,
-  // §6); ε = 0 is the exact law of the SPEC.
+  // §6); ε = 0 is the exact law (docs/method.md §2).
   double friction_smoothing = 0;  // rad/s
   bool coulomb_friction = true;   // false drops Γs entirely (Fig. 8's second curve)
 };

@@ -6,16 +6,16 @@
 // the kinematic chain from the pinned foot (counterclockwise from +x):
 //   θ1 stance tibia (foot→knee), θ2 stance femur (knee→hip), θ3 torso (hip→top),
 //   θ4 swing femur (hip→knee),   θ5 swing tibia (knee→foot).
-// Every point is P = Σ r_k u(θ_k) (NOTES-mechanics), the kinetic energy ½ θ̇ᵀ M(θ) θ̇ with
+// Every point is P = Σ r_k u(θ_k) (docs/method.md §4), the kinetic energy ½ θ̇ᵀ M(θ) θ̇ with
 // M_ij = c_ij cos(θi − θj) + I_i δ_ij, plus the rotor energy ½ I_r |B θ̇|².
 //
 // Paper coordinates. q = [α, δ1, δ2, δ3, δ4] is affine in θ: θ = T q + c, with
 //   α = θ1, δ1 = −knee_stance − π, δ2 = −hip_stance − π, δ2 − δ3 = −hip_swing − π, δ4 = −knee_swing − π,
-// (hip and knee as SPEC §2 defines them), which puts RABBIT's upright pose at δ = (−π, −π, 0, −π)
+// (hip and knee as docs/method.md §2 defines them), which puts RABBIT's upright pose at δ = (−π, −π, 0, −π)
 // and the joint-stop table of §3.4 around it. A(δ) = Tᵀ M T etc. (eq. 1) follow by the chain rule.
 //
 // Joints are ordered as the paper's torques Γ1..Γ4: stance knee, stance hip, swing hip, swing knee.
-// Joint rates and torques carry the SPEC's sign (ω = d(joint angle)/dt; τ positive counterclockwise
+// Joint rates and torques carry the sign of docs/method.md §2 (ω = d(joint angle)/dt; τ positive counterclockwise
 // on the distal link); the paper's Γ is −τ, which changes no criterion and no template.
 #pragma once
 
@@ -138,7 +138,7 @@ S potential_energy(const ModelConstants& m, const Vec5<S>& th) {
   return v;
 }
 
-// Joint angles in SPEC convention from chain angles, wrapped to (−π, π].
+// Joint angles in the convention of docs/method.md §2 from chain angles, wrapped to (−π, π].
 template <class S>
 Vec4<S> joint_angles(const Vec5<S>& th);
 
@@ -149,7 +149,7 @@ Eigen::Matrix<double, 5, 1> chain_from_paper(const ModelConstants& m, const Eige
 struct ReducedModel {
   Eigen::Matrix<double, 5, 5> A;
   Eigen::Matrix<double, 5, 1> H, Q;
-  Eigen::Matrix<double, 5, 4> D_gamma;  // for the paper's Γ (= −τ of the SPEC)
+  Eigen::Matrix<double, 5, 4> D_gamma;  // for the paper's Γ (= −τ, docs/method.md §2)
   Eigen::Matrix<double, 5, 2> D2;       // = D_e2 of (3)
   Eigen::Matrix<double, 2, 1> C_e2;     // of (4)
 };

@@ -35,7 +35,7 @@ struct Robot {
   double leg_length() const { return femur.length + tibia.length; }
 };
 
-// RABBIT as the SPEC's defaults table gives it.
+// RABBIT as the defaults table of docs/method.md §3 gives it.
 Robot rabbit();
 
 // Joint stops in the paper's convention (§3.4): δ1, δ4 knees, δ2 and δ2−δ3 hips, in radians.
@@ -44,7 +44,7 @@ struct JointStops {
   double knee_min = 0, knee_max = 0;
 };
 
-// Everything a gait must respect besides the dynamics (SPEC §3).
+// Everything a gait must respect besides the dynamics (docs/method.md §3).
 struct Limits {
   // Motor template Γmax(|ω|) as a polyline [[ω, Γmax], ...] with ω increasing from 0 (rad/s, N m).
   std::vector<std::array<double, 2>> torque_template;

@@ -125,7 +125,7 @@ TrajectorySample to_sample(const ModelConstants& m, const NodeState<double>& st,
   s.foot_b = leg1_is_a ? foot2 : foot1;
   s.reaction_a = leg1_is_a ? st.R1 : st.R2;
   s.reaction_b = leg1_is_a ? st.R2 : st.R1;
-  // SPEC link directions: tibia knee→foot, femur hip→knee
+  // link directions of docs/method.md §2: tibia knee→foot, femur hip→knee
   const double a1[5] = {st.th[2], st.th[1] + pi, st.th[3], st.th[0] + pi, st.th[4]};  // torso, f1, f2, t1, t2
   const double w1[5] = {st.thd[2], st.thd[1], st.thd[3], st.thd[0], st.thd[4]};
   const double e1[5] = {st.thdd[2], st.thdd[1], st.thdd[3], st.thdd[0], st.thdd[4]};

@@ -1,5 +1,5 @@
 // Sampling a gait in time: p → the states of N half steps in the world frame with legs named a and
-// b (SPEC §4, `gaitsynth.trajectory/1`). Not on the optimizer's hot path.
+// b (`gaitsynth.trajectory/1`, docs/api.md §2). Not on the optimizer's hot path.
 #pragma once
 
 #include <array>
@@ -13,9 +13,9 @@ namespace gaitsynth {
 
 enum class Support { kLegA, kLegB, kDouble };
 
-// Link order of the SPEC: torso, a_femur, b_femur, a_tibia, b_tibia.
+// Link order of the documents (docs/api.md §2): torso, a_femur, b_femur, a_tibia, b_tibia.
 enum LinkName { kTorso = 0, kFemurA, kFemurB, kTibiaA, kTibiaB };
-// Joint order of the SPEC: a_hip, a_knee, b_hip, b_knee.
+// Joint order of the documents (docs/api.md §2): a_hip, a_knee, b_hip, b_knee.
 enum JointName { kHipA = 0, kKneeA, kHipB, kKneeB };
 
 struct TrajectorySample {

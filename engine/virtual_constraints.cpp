@@ -115,7 +115,7 @@ VirtualConstraints virtual_constraints(const GaitEvaluator& ev, const Parameters
   vc.ds_duration = traj.ds_duration;
   for (const TrajectorySample& s : traj.samples) {
     const bool ss = s.support != Support::kDouble;
-    // joint slots of leg 1 in the sample (SPEC order a_hip, a_knee, b_hip, b_knee)
+    // joint slots of leg 1 in the sample (the documents' order a_hip, a_knee, b_hip, b_knee)
     const int knee1 = ss ? kKneeA : kKneeB, hip1 = ss ? kHipA : kHipB;
     const int hip2 = ss ? kHipB : kHipA, knee2 = ss ? kKneeB : kKneeA;
     PhaseTableRow row;

@@ -1,6 +1,6 @@
 // The gait as a controller reads it: the joint references as functions of the phase variable α
 // (the stance tibia's absolute angle, foot → knee, counterclockwise from +x), per phase, in the
-// SPEC's joint angles. docs/virtual-constraints.md gives the schema `gaitsynth.virtual_constraints/1`
+// joint angles of docs/method.md §2. docs/virtual-constraints.md gives the schema `gaitsynth.virtual_constraints/1`
 // and how to rebuild every reference from it.
 //
 // Leg 1 is the SS stance leg, and in DS the front leg (the legs swap roles at touch-down). The
@@ -29,7 +29,7 @@ struct PhasePolynomial {
   void eval(double alpha, double& y, double& dy, double& ddy) const;
 };
 
-// One row of a table along a phase: α, α̇ and the planned motor torques (SPEC sign, engine joint order).
+// One row of a table along a phase: α, α̇ and the planned motor torques (sign of docs/method.md §2, engine joint order).
 struct PhaseTableRow {
   double t = 0;  // time since the phase started, s
   double alpha = 0, alpha_dot = 0;
@@ -59,7 +59,7 @@ struct VirtualConstraints {
 // The references of gait p (evaluated as `evaluator` evaluates), tables sampled every `table_dt`.
 VirtualConstraints virtual_constraints(const GaitEvaluator& evaluator, const Parameters& p, double table_dt = 0.002);
 
-// The rear leg's hip and knee (SPEC angles) in DS, by the closure, given the front leg's α, knee, hip.
+// The rear leg's hip and knee (joint angle of docs/method.md §2s) in DS, by the closure, given the front leg's α, knee, hip.
 void ds_rear_leg(const ModelConstants& m, double step_length, double alpha, double knee1, double hip1,
                  double& hip2, double& knee2);
 

@@ -65,7 +65,7 @@ DrawList draw_figure(const GaitScene& scene, std::size_t frame, const RenderOpti
 
   if (options.decorations) {
     draw_ground(list, camera, r, size, font);
-    // the swing foot must stay above y_max·(1 − x²/d²), x from the stance foot (SPEC §1)
+    // the swing foot must stay above y_max·(1 − x²/d²), x from the stance foot (docs/method.md §11)
     if (const GaitLimits* limits = limits_of(scene, options); limits && s.support != Support::both) {
       const std::size_t stance = s.support == Support::a ? kLegA : kLegB;
       const double d = scene.step_length, y_max = limits->swing_clearance;

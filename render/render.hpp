@@ -3,7 +3,7 @@
 //
 // Every function here is safe to call from several threads at once: each thread owns its own GL
 // context per backend (created on first use, kept for the thread's lifetime), its own FreeType
-// library and its own glyph atlas. Inputs are the SPEC's JSON documents (§4), read into a scene
+// library and its own glyph atlas. Inputs are the JSON documents (docs/api.md §1), read into a scene
 // description (scene.hpp) before anything is drawn: the renderer never sees engine internals.
 //
 // Errors: a document or an option that fails validation throws render::FieldError (a

@@ -1,5 +1,5 @@
-// What the renderer draws: a scene read from the SPEC's JSON documents (§4), validated field by
-// field, with nothing of the engine in it (STYLE §7). World frame as in SPEC §2: x forward, y up,
+// What the renderer draws: a scene read from the JSON documents (docs/api.md §1), validated field by
+// field, with nothing of the engine in it (docs/architecture.md §1). World frame as in docs/method.md §2: x forward, y up,
 // ground y = 0, metres, radians, seconds, newtons.
 #pragma once
 

@@ -1,4 +1,4 @@
-// A job as the service stores and reports it (SPEC §6): what was asked, where it is in its life
+// A job as the service stores and reports it (docs/api.md §4): what was asked, where it is in its life
 // (queued → running → succeeded | failed | cancelled), its latest progress and, once finished, a
 // summary of its result. The result document itself is stored apart (Storage::result).
 #pragma once

@@ -1,4 +1,4 @@
-// The job document of the HTTP API (SPEC §6): what GET /v1/jobs/{id} answers, what POST answers
+// The job document of the HTTP API (docs/api.md §4): what GET /v1/jobs/{id} answers, what POST answers
 // with 202 and what each SSE event carries.
 #pragma once
 

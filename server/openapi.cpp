@@ -75,7 +75,7 @@ json schemas(const ServerConfig& config) {
               {"max", {{"type", "number"}}},
               {"description", {{"type", "string"}}}}}}}}}}}};
   s["Robot"] = {{"type", "object"},
-                {"description", "gaitsynth.robot/1 (SPEC §4); in a request, the fields given override RABBIT's"},
+                {"description", "gaitsynth.robot/1 (docs/api.md §1); in a request, the fields given override RABBIT's"},
                 {"properties",
                  {{"schema", {{"const", io::kRobotSchema}}},
                   {"name", {{"type", "string"}}},
@@ -85,7 +85,7 @@ json schemas(const ServerConfig& config) {
                   {"friction", {{"type", "object"}}}}},
                 {"additionalProperties", false}};
   s["Limits"] = {{"type", "object"},
-                 {"description", "gaitsynth.limits/1; the fields given override the defaults (SPEC §3)"},
+                 {"description", "gaitsynth.limits/1; the fields given override the defaults (docs/method.md §3)"},
                  {"properties",
                   {{"schema", {{"const", io::kLimitsSchema}}},
                    {"torque_template", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}}}}},
@@ -183,11 +183,11 @@ json schemas(const ServerConfig& config) {
                   {"required", {"jobs"}},
                   {"properties", {{"jobs", {{"type", "array"}, {"items", ref("Job")}}}, {"next_page_token", {{"type", "string"}}}}}};
   s["Result"] = {{"type", "object"},
-                 {"description", "gaitsynth.result/1 (single speed) or gaitsynth.sweep/1 (sweep), SPEC §4"},
+                 {"description", "gaitsynth.result/1 (single speed) or gaitsynth.sweep/1 (sweep), docs/api.md §1"},
                  {"required", {"schema"}},
                  {"properties", {{"schema", {{"type", "string"}, {"enum", {io::kResultSchema, io::kSweepSchema}}}}}}};
   s["Trajectory"] = {{"type", "object"},
-                     {"description", "gaitsynth.trajectory/1, SPEC §4"},
+                     {"description", "gaitsynth.trajectory/1, docs/api.md §1"},
                      {"required", {"schema", "samples"}},
                      {"properties", {{"schema", {{"const", io::kTrajectorySchema}}}, {"samples", {{"type", "array"}}}}}};
   return s;
@@ -235,7 +235,7 @@ json openapi_document(const ServerConfig& config) {
   doc["info"] = {{"title", "gaitsynth"},
                  {"version", "1"},
                  {"description",
-                  "Optimal impactless walking gaits for a five-link planar biped (SPEC §6). Jobs run on a worker pool; "
+                  "Optimal impactless walking gaits for a five-link planar biped (docs/api.md §4). Jobs run on a worker pool; "
                   "errors are application/problem+json naming the field. Every route also answers 405 (with Allow) to "
                   "a wrong method, 500 and 503 (with Retry-After) when overloaded. When the server has a token, the "
                   "routes marked with bearer security require `Authorization: Bearer <token>`."}};

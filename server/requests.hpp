@@ -1,4 +1,4 @@
-// Parsing and validation of everything a client sends: job and sweep bodies (SPEC §6), query
+// Parsing and validation of everything a client sends: job and sweep bodies (docs/api.md §4), query
 // strings, job ids and page tokens. Pure functions of their input (no I/O, no server state) so the
 // libFuzzer target (tests/scripts/server_fuzz.sh) can drive them directly. Every rejection is an
 // ApiError whose `field` names the offending value: a body path ("limits.torque_template[1][0]")

@@ -53,7 +53,7 @@ std::string robot_mjcf(const Robot& robot, const Limits& limits, const MjcfOptio
   require(mu > 0, "friction", "must be positive");
 
   // Joint stops: δ1, δ4 = −knee − π and δ2, δ2 − δ3 = −hip − π (engine/model.hpp), so a stop
-  // [lo, hi] in δ is [−hi − π, −lo − π] in the SPEC's joint angle.
+  // [lo, hi] in δ is [−hi − π, −lo − π] in the joint angle.
   const JointStops& s = limits.joint_stops;
   const std::string hip_range = num(-s.hip_max - kPi) + " " + num(-s.hip_min - kPi);
   const std::string knee_range = num(-s.knee_max - kPi) + " " + num(-s.knee_min - kPi);
@@ -148,7 +148,7 @@ DataPtr make_data(const mjModel_* model) {
   return DataPtr(d);
 }
 
-// Chain angles (engine/model.hpp) and the SPEC's joint angles:
+// Chain angles (engine/model.hpp) and the joint angles:
 //   knee1 = θ1 − θ2, hip1 = θ2 − θ3, hip2 = θ4 − θ3 + π, knee2 = θ5 − θ4 (mod 2π), φ_torso = θ3.
 Eigen::Matrix<double, 7, 5> planar_jacobian(const ModelConstants& m, const Vec5d& th, bool leg1_is_a) {
   Eigen::Matrix<double, 7, 5> J = Eigen::Matrix<double, 7, 5>::Zero();

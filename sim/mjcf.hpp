@@ -1,12 +1,12 @@
 // The robot document as a planar MuJoCo model (MJCF), and the map between MuJoCo's coordinates and
 // the engine's pinned chain. See docs/simulation.md for the model and the coordinate map.
 //
-// The MJCF (MuJoCo 2.2.2): world x forward, z up (the SPEC's y), every hinge about −y so that a
-// positive angle is counterclockwise in the SPEC's (x, y) plane. The torso is the root body with
+// The MJCF (MuJoCo 2.2.2): world x forward, z up (the y), every hinge about −y so that a
+// positive angle is counterclockwise in the (x, y) plane of docs/method.md §2. The torso is the root body with
 // slide x, slide z and a pitch hinge at the hip; each femur hangs from the hip by its hip hinge, each
 // tibia from its knee by its knee hinge. qpos is therefore
 //   [x_hip, y_hip, φ_torso − π/2, a_hip, a_knee, b_hip, b_knee]
-// with the SPEC's joint angles (hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur) exactly.
+// with the joint angles (hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur) exactly.
 // Rotor inertia is `armature` (½ I_r ω², the engine's rotor energy), Coulomb friction
 // `frictionloss`, viscous friction `damping`, the joint stops limited ranges, point feet small
 // spheres (the ground plane is lowered by their radius so that the foot point touches y = 0).
@@ -28,14 +28,14 @@ namespace gaitsynth::sim {
 
 // qpos / qvel slots of the MJCF model.
 enum Coordinate { kRootX = 0, kRootY, kRootPitch, kHipA, kKneeA, kHipB, kKneeB, kCoordinates };
-// Actuator order: a_hip, a_knee, b_hip, b_knee (the SPEC's joint order, engine/trajectory.hpp).
+// Actuator order: a_hip, a_knee, b_hip, b_knee (the joint order, engine/trajectory.hpp).
 
 using Vec7 = Eigen::Matrix<double, 7, 1>;
 using Vec5d = Eigen::Matrix<double, 5, 1>;
 
 // Differences between the simulated robot (the plant) and the robot the gait was planned for.
 struct PlantVariation {
-  // Mass of each link times this, inertia too (same shape, uniform density), SPEC link order:
+  // Mass of each link times this, inertia too (same shape, uniform density), link order of docs/api.md §2:
   // torso, a_femur, b_femur, a_tibia, b_tibia.
   std::array<double, 5> mass_scale{1, 1, 1, 1, 1};
   double torso_mass_add = 0;         // kg, a point mass at the torso's centre of mass

@@ -73,8 +73,8 @@ struct SimulationSample {
   double t = 0;
   Support support = Support::kLegA;
   Eigen::Vector2d hip, knee_a, knee_b, foot_a, foot_b, torso_top, com;
-  std::array<double, 5> angles{};        // SPEC link order
-  std::array<double, 4> joint_angles{};  // SPEC joint order a_hip, a_knee, b_hip, b_knee
+  std::array<double, 5> angles{};        // link order of docs/api.md §2
+  std::array<double, 4> joint_angles{};  // joint order of the documents: a_hip, a_knee, b_hip, b_knee
   std::array<double, 4> reference_joint_angles{};
   std::array<double, 4> joint_rates{};
   std::array<double, 5> q{};  // paper coordinates, leg 1 = SS stance / DS front leg

@@ -1,4 +1,4 @@
-// The SPEC's JSON documents (§4): robot, limits, parameters, evaluation/result, trajectory (JSON
+// The JSON documents (docs/api.md §1): robot, limits, parameters, evaluation/result, trajectory (JSON
 // and CSV). Shared by the command line and the server. Each field of the robot and the limits is
 // described once, in a table (documents.cpp), from which parsing, validation messages, defaults and
 // the documentation (`field_table_markdown`) all derive.

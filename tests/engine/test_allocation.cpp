@@ -1,4 +1,4 @@
-// No heap allocation per evaluation (issue 2: BM_EvaluateGait and BM_EvaluateGaitGradient run
+// No heap allocation per evaluation (BM_EvaluateGait and BM_EvaluateGaitGradient run
 // allocation-free once the Evaluation's buffers exist).
 //
 // This file replaces the global operator new/delete of the whole test_engine binary, and also

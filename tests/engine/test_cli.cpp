@@ -1,4 +1,4 @@
-// The `gaitsynth` binary as a user runs it (SPEC §5): robot, evaluate, optimize; bad arguments
+// The `gaitsynth` binary as a user runs it (docs/api.md §3): robot, evaluate, optimize; bad arguments
 // give exit code 2 and one line naming the argument.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -55,7 +55,7 @@ TEST_F(Cli, RobotPrintsTheDefaultRobotDocument) {
   const json doc = json::parse(r.out);
   EXPECT_EQ(doc["schema"], "gaitsynth.robot/1");
   EXPECT_EQ(doc["name"], "rabbit");
-  // the SPEC §3 table
+  // the docs/method.md §3 table
   EXPECT_DOUBLE_EQ(doc["gravity"].get<double>(), 9.81);
   EXPECT_DOUBLE_EQ(doc["links"]["torso"]["length"].get<double>(), 0.625);
   EXPECT_DOUBLE_EQ(doc["links"]["torso"]["mass"].get<double>(), 12.0);

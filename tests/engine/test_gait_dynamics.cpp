@@ -3,7 +3,7 @@
 // take-off and touch-down, both feet fixed in double support, Newton's law (6) for the reactions,
 // continuity across the phase boundaries and the cyclicity of the half step. The energy, the
 // centre of mass and the foot velocities are recomputed here from the world-frame fields of each
-// sample and the robot table (SPEC §2), not through the engine's mass matrix.
+// sample and the robot table (docs/method.md §2), not through the engine's mass matrix.
 #include <gtest/gtest.h>
 
 #include <cstdio>

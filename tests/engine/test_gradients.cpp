@@ -1,6 +1,6 @@
 // Every derivative the engine provides (evaluate_with_gradient: criterion and every constraint
 // row, by automatic differentiation) against central finite differences of evaluate(), by one
-// harness over all rows (STYLE §3): new rows are covered automatically. The exact Coulomb law is
+// harness over all rows (docs/architecture.md §6): new rows are covered automatically. The exact Coulomb law is
 // discontinuous in ω, so the evaluator uses the smoothed law (ε > 0) as the optimizer does.
 #include <gtest/gtest.h>
 

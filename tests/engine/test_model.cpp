@@ -1,6 +1,6 @@
 // The reduced model (1) of engine/model.hpp against an independent derivation: the links' energy
-// written here from the SPEC's geometry (link angles from the paper's q by the joint definitions of
-// SPEC §2, centres of mass from the link table), differentiated numerically. Plus the structural
+// written here from the geometry of docs/method.md §2 (link angles from the paper's q by the joint definitions of
+// docs/method.md §2, centres of mass from the link table), differentiated numerically. Plus the structural
 // facts: A(δ) symmetric positive definite and blind to α, the relabelling an involution giving the
 // mirrored state, and the coordinate maps round-tripping.
 #include <gtest/gtest.h>
@@ -17,15 +17,15 @@ namespace {
 
 using Vec5d = Eigen::Matrix<double, 5, 1>;
 
-// ---- the oracle: the biped pinned at the foot of leg 1, from the SPEC alone ------------------------
+// ---- the oracle: the biped pinned at the foot of leg 1, from docs/method.md §2 alone ------------------------
 // Paper coordinates (model.hpp's header): δ1 = −knee1 − π, δ2 = −hip1 − π, δ2 − δ3 = −hip2 − π,
-// δ4 = −knee2 − π, α the stance tibia's direction foot→knee; SPEC §2: hip = φ_femur − φ_torso + π,
+// δ4 = −knee2 − π, α the stance tibia's direction foot→knee; docs/method.md §2: hip = φ_femur − φ_torso + π,
 // knee = φ_tibia − φ_femur with φ_femur hip→knee, φ_tibia knee→foot.
 struct Oracle {
   Robot robot;
 
   struct Links {
-    double phi[5];   // SPEC directions: torso, femur1, femur2, tibia1, tibia2 (1 = stance)
+    double phi[5];   // link directions of docs/method.md §2: torso, femur1, femur2, tibia1, tibia2 (1 = stance)
     double rate[5];
   };
 
@@ -46,7 +46,7 @@ struct Oracle {
     return L;
   }
 
-  // Joint rates ω (SPEC order within the engine's joint order: knee1, hip1, hip2, knee2).
+  // Joint rates ω (the documents' order within the engine's joint order: knee1, hip1, hip2, knee2).
   Eigen::Vector4d joint_rates(const Vec5d& qd) const {
     return Eigen::Vector4d(-qd[1], -qd[2], -(qd[2] - qd[3]), -qd[4]);
   }
@@ -361,7 +361,7 @@ TEST(CoordinateMaps, RoundTripAndAgreeWithTheSpecJointAngles) {
     EXPECT_LT((back - q).cwiseAbs().maxCoeff(), 1e-12) << q.transpose();
     const Vec5d th2 = chain_from_paper(m, back);
     for (int i = 0; i < 5; ++i) EXPECT_NEAR(angle_difference(th2[i], th[i]), 0, 1e-12);
-    // joint_angles (SPEC: hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur) from the oracle's
+    // joint_angles (docs/method.md §2: hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur) from the oracle's
     // link directions
     const Oracle::Links L = oracle.links(q, Vec5d::Zero());
     const Eigen::Vector4d j = joint_angles<double>(th);

@@ -1,4 +1,4 @@
-// The optimizer (issue 3): the 0.3 m/s optimum re-checked independently from its sampled
+// The optimizer : the 0.3 m/s optimum re-checked independently from its sampled
 // trajectory, local optimality, multistart agreement, determinism, cancellation, bad requests.
 #include <atomic>
 #include <chrono>
@@ -33,7 +33,7 @@ TEST(Optimizer, FindsAFeasibleOptimumAtPaperSpeed) {
   const OptimizeResult& r = optimum_03();
   ASSERT_TRUE(r.feasible) << io::status_name(r.status) << " limited by " << r.limiting_constraint;
   EXPECT_EQ(r.status, OptimizeStatus::kOptimal);
-  // magnitudes of NOTES-mechanics (step near 0.3 m, SS near 0.9 s, DS a few hundredths)
+  // magnitudes of docs/method.md §4 (step near 0.3 m, SS near 0.9 s, DS a few hundredths)
   EXPECT_NEAR(r.parameters[kStepLength], 0.3, 0.06);
   EXPECT_NEAR(r.ss_duration, 0.9, 0.15);
   EXPECT_GT(r.ds_duration, 0.01);
@@ -42,7 +42,7 @@ TEST(Optimizer, FindsAFeasibleOptimumAtPaperSpeed) {
 }
 
 // Independent re-evaluation from the sampled trajectory (dense uniform time grid, not the
-// optimizer's Chebyshev nodes): every physical limit of SPEC §3 holds.
+// optimizer's Chebyshev nodes): every physical limit of docs/method.md §3 holds.
 TEST(Optimizer, OptimumIsFeasibleOnItsSampledTrajectory) {
   const OptimizeResult& r = optimum_03();
   const OptimizeRequest q = request_at(0.3);

@@ -1,6 +1,6 @@
 // Shared fixtures of the engine tests: the default request, the feasible optimum at 0.3 m/s
 // (computed once per test binary, about 1 s), and a few independent helpers written from the
-// SPEC's conventions rather than from the engine's code.
+// conventions of docs/method.md §2 rather than from the engine's code.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -65,10 +65,10 @@ inline Parameters perturbed(const Parameters& p, double size, std::mt19937_64& r
   return q;
 }
 
-// --- world-frame mechanics of a trajectory sample, from the SPEC's definitions only ------------
+// --- world-frame mechanics of a trajectory sample, from the definitions of docs/method.md §2 only ------------
 // (links: torso hip→top, femur hip→knee, tibia knee→foot; `com` from the proximal joint)
 struct SampleMechanics {
-  Eigen::Vector2d link_com[5];      // SPEC link order: torso, a_femur, b_femur, a_tibia, b_tibia
+  Eigen::Vector2d link_com[5];      // link order of docs/api.md §2: torso, a_femur, b_femur, a_tibia, b_tibia
   Eigen::Vector2d link_com_velocity[5];
   Eigen::Vector2d knee_velocity[2];  // a, b
   Eigen::Vector2d foot[2], foot_velocity[2], foot_acceleration[2];

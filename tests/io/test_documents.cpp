@@ -1,4 +1,4 @@
-// The SPEC's JSON documents (§4): every parser round-trips what its writer wrote, and every bad
+// The JSON documents (docs/api.md §1): every parser round-trips what its writer wrote, and every bad
 // input is a DocumentError whose path() names the offending field.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -293,7 +293,7 @@ TEST(ResultDocument, RoundTrips) {
 
   const json doc = json::parse(result_to_json(request, result).dump());
   EXPECT_EQ(doc["schema"], kResultSchema);
-  // the SPEC's fields
+  // the documents' fields
   for (const char* f : {"speed", "step_length", "single_support_duration", "double_support_duration", "criterion",
                         "feasible", "parameters", "constraints", "solver", "robot", "limits"})
     EXPECT_TRUE(doc.contains(f)) << f;

@@ -54,10 +54,10 @@ TEST(VirtualConstraints, RebuiltJointAnglesMatchTheTrajectory) {
   int ss_checked = 0, ds_checked = 0;
   double worst = 0;
   for (const TrajectorySample& s : traj.samples) {
-    // legs of this half step in the sample's a/b slots (SPEC order a_hip, a_knee, b_hip, b_knee)
+    // legs of this half step in the sample's a/b slots (the documents' order a_hip, a_knee, b_hip, b_knee)
     const bool a_first = (s.half_step % 2 == 0) == (s.support != Support::kDouble);
     const int knee1 = a_first ? 1 : 3, hip1 = a_first ? 0 : 2, hip2 = a_first ? 2 : 0, knee2 = a_first ? 3 : 1;
-    // α from the SPEC angles: the leg-1 tibia points knee → foot, α is foot → knee
+    // α from the joint angle of docs/method.md §2s: the leg-1 tibia points knee → foot, α is foot → knee
     const double alpha = wrap(s.angles[a_first ? kTibiaA : kTibiaB] + kPi);
     if (s.support != Support::kDouble) {
       const double a0 = ss["alpha_range"][0], a1 = ss["alpha_range"][1];

@@ -2,7 +2,7 @@
 // and benchmarks: a five-link walker with RABBIT's link lengths, feet planted one step length
 // apart, knees from the leg's inverse geometry (bent forward), the swing foot on an arc above
 // the clearance parabola, SS on leg a for even half steps and b for odd ones, each phase sampled
-// at a uniform dt and at both of its ends (so a phase boundary appears twice, SPEC §4).
+// at a uniform dt and at both of its ends (so a phase boundary appears twice, docs/api.md §2).
 // Derivatives are finite differences; torques and reactions are smooth made-up values inside the
 // default limits, which the document carries as its "limits". Nothing here comes from the engine:
 // the renderer only needs the document.
@@ -96,7 +96,7 @@ inline nlohmann::json synthetic_trajectory(const SyntheticGait& g = {}) {
   const char* links[5] = {"torso", "a_femur", "b_femur", "a_tibia", "b_tibia"};
   const auto vec = [](const std::array<double, 2>& p) { return json::array({p[0], p[1]}); };
   const auto joints = [](const SyntheticPose& p) {
-    // hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur (SPEC §2)
+    // hip = φ_femur − φ_torso + π, knee = φ_tibia − φ_femur (docs/method.md §2)
     const auto wrap = [](double a) { return std::remainder(a, 2 * M_PI); };
     return std::array<double, 4>{wrap(p.angle[1] - p.angle[0] + M_PI), p.angle[3] - p.angle[1],
                                  wrap(p.angle[2] - p.angle[0] + M_PI), p.angle[4] - p.angle[2]};

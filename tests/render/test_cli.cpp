@@ -1,5 +1,5 @@
 // `gaitsynth render` as a user runs it: files written and decodable, bad arguments refused with
-// one line naming the argument and exit code 2 (SPEC §5).
+// one line naming the argument and exit code 2 (docs/api.md §3).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>

@@ -1,4 +1,4 @@
-// Reading the SPEC's documents into a scene: phases, validation messages, the frame camera.
+// Reading the documents into a scene: phases, validation messages, the frame camera.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 

@@ -28,7 +28,10 @@ failures=0
 names=(db api w1 w2)
 cleanup() {
   for n in "${!pids[@]}"; do kill -KILL "${pids[$n]}" 2>/dev/null; done
-  wait 2>/dev/null
+  # everything still running inside the namespaces, then only the processes this script started
+  # (a bare `wait` would also wait for helpers the library left in the background)
+  for n in "${names[@]}"; do ip netns pids "$tag-$n" 2>/dev/null | xargs -r kill -KILL 2>/dev/null; done
+  for n in "${!pids[@]}"; do wait "${pids[$n]}" 2>/dev/null; done
   if ((failures)); then for f in "$work"/*.log; do echo "--- $f"; tail -12 "$f"; done; fi
   for n in "${names[@]}"; do ip netns del "$tag-$n" 2>/dev/null; done
   rm -rf "$work"

@@ -327,7 +327,9 @@ TEST(ServerAbuse, EveryArtefactAtEveryHalfStepCount) {
   const auto get = [&](const std::string& path) {
     auto res = c.Get(path.c_str());
     EXPECT_TRUE(res) << path;
-    if (res) EXPECT_EQ(res->status, 200) << path << ": " << res->body;
+    if (res) {
+      EXPECT_EQ(res->status, 200) << path << ": " << res->body;
+    }
     return res ? res->body : std::string();
   };
   constexpr int kMaxHalfSteps = 20;      // the server's default --max-half-steps

@@ -1,4 +1,4 @@
-// The HTTP API of `gaitsynth serve` (SPEC §6), same origin. Every call goes through `request`, which
+// The HTTP API of `gaitsynth serve` (docs/api.md §4), same origin. Every call goes through `request`, which
 // turns application/problem+json answers into ApiError (status, code, field, detail) and network
 // failures into NetworkError, and tells `connection` whether the server answered.
 

@@ -307,7 +307,7 @@ export class GaitView extends EventTarget {
     if (view === 'leg' && this.current && this.current.trajectory) this.drawJoints(this.current.trajectory);
   }
 
-  // The SPEC's joint angles of each physical leg, continuous across the steps.
+  // The joint angles (docs/method.md §2) of each physical leg, continuous across the steps.
   drawJoints(traj) {
     const S = traj.samples || [];
     const series = (joint) => ['a', 'b'].map((leg) => ({
