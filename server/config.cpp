@@ -6,15 +6,12 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "engine/io/documents.hpp"
+
 namespace gaitsynth::server {
 
 namespace {
 
-std::string format_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
 
 template <class Int>
 std::string parse_integer(const std::string& text, long long lo, long long hi, Int& out) {
@@ -32,7 +29,7 @@ std::string parse_real(const std::string& text, double lo, double hi, double& ou
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) return "expected a number, got \"" + text + "\"";
-  if (v < lo || v > hi) return "must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " + text;
+  if (v < lo || v > hi) return "must be in [" + io::number_text(lo) + ", " + io::number_text(hi) + "], got " + text;
   out = v;
   return "";
 }
@@ -57,7 +54,7 @@ std::string parse_word(const std::string& text, std::initializer_list<const char
 #define GS_REAL(flag, env, unit, lo, hi, member, text)                                                    \
   ConfigField {                                                                                           \
     flag, env, unit, "[" #lo ", " #hi "]", text,                                                          \
-        [](const ServerConfig& c) { return format_number(c.member); },                                    \
+        [](const ServerConfig& c) { return io::number_text(c.member); },                                    \
         [](ServerConfig& c, const std::string& t) { return parse_real(t, lo, hi, c.member); }             \
   }
 
@@ -199,7 +196,7 @@ std::string check_config(const ServerConfig& c) {
     return "--max-streams: must be below --http-threads (" + std::to_string(c.http_threads) +
            ") so that streams cannot take every HTTP thread, got " + std::to_string(c.max_streams);
   if (c.limits.min_dt > c.limits.max_dt)
-    return "--min-dt: must not exceed " + format_number(c.limits.max_dt) + " s";
+    return "--min-dt: must not exceed " + io::number_text(c.limits.max_dt) + " s";
   if (c.max_connections < c.http_threads)
     return "--max-connections: must be at least --http-threads (" + std::to_string(c.http_threads) + ")";
   return "";

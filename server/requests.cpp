@@ -13,11 +13,6 @@ namespace gaitsynth::server {
 
 namespace {
 
-std::string format_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
 
 // Where the parser is inside the document, for error messages and the duplicate-key check.
 struct Frame {
@@ -114,7 +109,7 @@ double parse_number_text(const std::string& text, const char* key, double min, d
   if (end != text.c_str() + text.size()) throw fail("must be a decimal number, got " + quoted_excerpt(text));
   if (!std::isfinite(v) || errno == ERANGE) throw fail("must be a finite number");
   if (v < min || v > max)
-    throw fail("must be in [" + format_number(min) + ", " + format_number(max) + "] " + unit + ", got " + format_number(v));
+    throw fail("must be in [" + io::number_text(min) + ", " + io::number_text(max) + "] " + unit + ", got " + io::number_text(v));
   return v;
 }
 
@@ -197,8 +192,8 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
         const std::string path = "speeds[" + std::to_string(i) + "]";
         const double v = io::require_number((*it)[i], path, limits.min_speed, limits.max_speed, "m/s");
         if (!out.speeds.empty() && v <= out.speeds.back())
-          throw bad_field(path, "speeds must increase strictly, got " + format_number(v) + " after " +
-                                    format_number(out.speeds.back()));
+          throw bad_field(path, "speeds must increase strictly, got " + io::number_text(v) + " after " +
+                                    io::number_text(out.speeds.back()));
         out.speeds.push_back(v);
       }
       r.speed = out.speeds.front();
@@ -226,8 +221,8 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
     if (const auto it = doc.find("solver"); it != doc.end()) {
       r.solver = io::solver_from_json(*it, base, "solver");
       if (r.solver.time_limit_s > limits.max_time_limit_s)
-        throw bad_field("solver.time_limit_s", "must be at most " + format_number(limits.max_time_limit_s) +
-                                                   " s on this server, got " + format_number(r.solver.time_limit_s));
+        throw bad_field("solver.time_limit_s", "must be at most " + io::number_text(limits.max_time_limit_s) +
+                                                   " s on this server, got " + io::number_text(r.solver.time_limit_s));
       if (r.solver.multistart > limits.max_multistart)
         throw bad_field("solver.multistart", "must be at most " + std::to_string(limits.max_multistart) +
                                                  " on this server, got " + std::to_string(r.solver.multistart));
@@ -299,8 +294,8 @@ void check_sample_count(int half_steps, double dt, double half_step_duration, co
   const double samples = half_steps * per_half_step;
   if (samples > static_cast<double>(limits.max_samples))
     throw ApiError(400, "invalid_parameter",
-                   "dt: " + format_number(dt) + " s over " + std::to_string(half_steps) + " half steps of " +
-                       format_number(half_step_duration) + " s gives about " + std::to_string(static_cast<long>(samples)) +
+                   "dt: " + io::number_text(dt) + " s over " + std::to_string(half_steps) + " half steps of " +
+                       io::number_text(half_step_duration) + " s gives about " + std::to_string(static_cast<long>(samples)) +
                        " samples; at most " + std::to_string(limits.max_samples) + " (raise dt or lower half_steps)",
                    "dt");
 }

@@ -72,11 +72,6 @@ const std::vector<NumberField<Limits>>& limit_fields() {
 
 std::string join(const std::string& a, const std::string& b) { return a.empty() ? b : a + "." + b; }
 
-std::string format_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
 
 std::string type_name(const json& v) { return v.type_name(); }
 
@@ -138,8 +133,8 @@ double require_number(const json& v, const std::string& path, double min, double
   const std::string u = (unit && *unit) ? std::string(" ") + unit : "";
   if (!std::isfinite(x)) throw DocumentError(path, "must be a finite number");
   if (x < min || x > max)
-    throw DocumentError(path, "must be in [" + format_number(min) + ", " + format_number(max) + "]" + u + ", got " +
-                                  format_number(x));
+    throw DocumentError(path, "must be in [" + number_text(min) + ", " + number_text(max) + "]" + u + ", got " +
+                                  number_text(x));
   return x;
 }
 
@@ -173,8 +168,8 @@ Robot robot_from_json(const json& doc, const Robot& base, const std::string& whe
   for (const auto& [name, link] : {std::pair{"torso", &robot.torso}, {"femur", &robot.femur}, {"tibia", &robot.tibia}}) {
     if (link->com > link->length)
       throw DocumentError(join(where, std::string("links.") + name + ".com"),
-                          "must not exceed the link length " + format_number(link->length) + " m, got " +
-                              format_number(link->com));
+                          "must not exceed the link length " + number_text(link->length) + " m, got " +
+                              number_text(link->com));
   }
   return robot;
 }
@@ -517,14 +512,14 @@ std::string field_table_markdown() {
   out << "| document | field | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
   Robot r = rabbit();
   for (const auto& f : robot_fields())
-    out << "| robot | `" << f.path << "` | " << f.unit << " | " << format_number(f.get(r)) << " | ["
-        << format_number(f.min) << ", " << format_number(f.max) << "] | " << f.description << " |\n";
+    out << "| robot | `" << f.path << "` | " << f.unit << " | " << number_text(f.get(r)) << " | ["
+        << number_text(f.min) << ", " << number_text(f.max) << "] | " << f.description << " |\n";
   Limits l = default_limits();
   out << "| limits | `torque_template` | [rad/s, N m] | [[0, 140], [12, 140]] | rates from 0, increasing | "
          "motor template Γmax(|ω|) |\n";
   for (const auto& f : limit_fields())
-    out << "| limits | `" << f.path << "` | " << f.unit << " | " << format_number(f.get(l)) << " | ["
-        << format_number(f.min) << ", " << format_number(f.max) << "] | " << f.description << " |\n";
+    out << "| limits | `" << f.path << "` | " << f.unit << " | " << number_text(f.get(l)) << " | ["
+        << number_text(f.min) << ", " << number_text(f.max) << "] | " << f.description << " |\n";
   return out.str();
 }
 
@@ -545,6 +540,12 @@ json default_torque_template_json() {
   json points = json::array();
   for (const auto& p : default_limits().torque_template) points.push_back({p[0], p[1]});
   return points;
+}
+
+std::string number_text(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
 }
 
 }  // namespace gaitsynth::io

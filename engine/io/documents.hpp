@@ -96,6 +96,9 @@ Trajectory trajectory_of(const StoredGait& gait, int half_steps, double dt);
 
 json sweep_to_json(bool coulomb_friction, const std::vector<json>& result_documents);
 
+// A number as messages and tables print it: 10 significant digits, no trailing zeros.
+std::string number_text(double v);
+
 // Number helpers with path-naming errors, shared by the server's request parsing.
 double require_number(const json& doc, const std::string& path, double min, double max, const char* unit = "");
 void reject_unknown_fields(const json& object, std::initializer_list<const char*> allowed, const std::string& where);
