@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
 
 #include "engine/io/documents.hpp"
 #include "server/http_util.hpp"
@@ -19,17 +18,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::string new_job_id() {
-  thread_local std::mt19937_64 rng([] {
-    std::random_device device;
-    std::seed_seq seq{device(), device(), device(), device()};
-    return std::mt19937_64(seq);
-  }());
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()),
-                static_cast<unsigned long long>(rng()));
-  return buf;
-}
+// 32 random hex digits, the same generator as the stores' lease tokens.
+std::string new_job_id() { return random_token(); }
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
