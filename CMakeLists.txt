@@ -64,13 +64,14 @@ if(RENDER_SOURCES AND GAITSYNTH_RENDER)
   pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
   find_package(PNG REQUIRED)
   find_package(GIF REQUIRED)
+  find_package(fmt REQUIRED)
   add_library(gaitsynth_render STATIC ${RENDER_SOURCES})
   # OSMesa and EGL are opened at run time (render/shared_library.hpp): headers only here
   target_include_directories(gaitsynth_render PUBLIC ${PROJECT_SOURCE_DIR}
     PRIVATE ${OSMESA_INCLUDE_DIRS} ${EGL_INCLUDE_DIRS})
   # the renderer sees documents only: JSON, never the engine (docs/architecture.md §1)
   target_link_libraries(gaitsynth_render PUBLIC nlohmann_json::nlohmann_json
-    PRIVATE PkgConfig::FREETYPE PNG::PNG GIF::GIF ${CMAKE_DL_LIBS})
+    PRIVATE PkgConfig::FREETYPE PNG::PNG GIF::GIF fmt::fmt ${CMAKE_DL_LIBS})
 endif()
 
 # --- server: HTTP, jobs, storage -----------------------------------------------------------------

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "engine/chebyshev.hpp"
+#include "engine/root_finding.hpp"
 #include "engine/support_phases.hpp"
 
 namespace gaitsynth {
@@ -37,14 +38,13 @@ class SingleSupportClock {
   double duration() const { return duration_; }
   double time_at(double x) const { return half_ * chebyshev_series(time_integral_, x); }
 
-  // Chebyshev coordinate of time t by bisection (t(x) decreases with x).
+  // Chebyshev coordinate of time t (t(x) decreases with x, from duration at x = -1 to 0 at x = 1);
+  // a time outside the phase by rounding maps to its nearer end.
   double x_at(double t) const {
-    double lo = -1.0, hi = 1.0;
-    for (int it = 0; it < 60; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      (time_at(mid) > t ? lo : hi) = mid;
-    }
-    return 0.5 * (lo + hi);
+    const double f_start = time_at(-1.0) - t, f_end = time_at(1.0) - t;
+    if (f_start <= 0) return -1.0;
+    if (f_end >= 0) return 1.0;
+    return find_root([&](double x) { return time_at(x) - t; }, -1.0, f_start, 1.0, f_end, 1e-15);
   }
 
   void state_at(double x, NodeState<double>& st, Eigen::Matrix<double, 5, 1>& q) const {

@@ -5,15 +5,15 @@
 #include <cstdio>
 #include <string>
 
+#include <fmt/format.h>
+
 #include "render/style.hpp"
 
 namespace gaitsynth::render {
 namespace {
 
 std::string speed_suffix(const GaitScene& scene) {
-  char text[48];
-  std::snprintf(text, sizeof text, ", v = %.2f m/s", scene.speed);
-  return text;
+  return fmt::format(", v = {:.2f} m/s", scene.speed);
 }
 
 const char* phase_label(Support support) {
@@ -154,9 +154,7 @@ Chart normal_forces_chart(const GaitScene& scene, const GaitLimits& limits) {
   }
   ChartLine minimum;
   minimum.value = limits.min_normal_force;
-  char label[64];
-  std::snprintf(label, sizeof label, "minimum normal force (%g N)", limits.min_normal_force);
-  minimum.label = label;
+  minimum.label = fmt::format("minimum normal force ({:g} N)", limits.min_normal_force);
   minimum.colour = style::kTemplateLine;
   minimum.dash = {7, 4};
   minimum.radius = 0.9;
@@ -208,9 +206,7 @@ Chart torque_time_chart(const GaitScene& scene, const GaitLimits& limits) {
     ChartLine line;
     line.value = sign * peak;
     if (sign > 0) {
-      char label[64];
-      std::snprintf(label, sizeof label, "template peak ±%g N·m", peak);
-      line.label = label;
+      line.label = fmt::format("template peak ±{:g} N·m", peak);
     }
     line.colour = style::kTemplateLine;
     line.dash = {7, 4};

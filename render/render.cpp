@@ -7,6 +7,8 @@
 #include <mutex>
 #include <optional>
 
+#include <fmt/format.h>
+
 #include "render/chart.hpp"
 #include "render/figure.hpp"
 #include "render/gl_renderer.hpp"
@@ -16,12 +18,6 @@
 
 namespace gaitsynth::render {
 namespace {
-
-std::string number_text(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%g", x);
-  return text;
-}
 
 // What each rendering thread owns: its font and one renderer (GL context) per backend, made on
 // first use and destroyed when the thread ends.
@@ -114,8 +110,8 @@ void validate(const RenderOptions& options) {
   for (std::size_t i = 0; i < fields.size(); ++i) {
     const OptionField& f = fields[i];
     if (!(values[i] >= f.min && values[i] <= f.max))
-      throw FieldError(std::string(f.name), number_text(values[i]) + " is out of range [" + number_text(f.min) + ", " +
-                                                number_text(f.max) + "] " + std::string(f.unit));
+      throw FieldError(std::string(f.name),
+                       fmt::format("{:g} is out of range [{:g}, {:g}] {}", values[i], f.min, f.max, f.unit));
   }
   const long long pixels = static_cast<long long>(options.width) * options.height;
   if (pixels > kMaxImagePixels)
