@@ -8,6 +8,7 @@
 #include <set>
 
 #include "engine/io/documents.hpp"
+#include "engine/io/trajectory_text.hpp"
 #include "server/http_util.hpp"
 #include "server/log.hpp"
 
@@ -91,6 +92,10 @@ double thread_cpu_s() {
 }
 
 std::string point_key(const std::optional<int>& point) { return point ? std::to_string(*point) : "-"; }
+
+// The pieces a streamed trajectory is sent in: large enough that a piece is many TCP segments,
+// small enough that a slow reader holds little.
+constexpr std::size_t kStreamedPieceBytes = 64 * 1024;
 
 Trajectory sample(const io::StoredGait& gait, int half_steps, double dt, const RequestLimits& limits) {
   check_sample_count(half_steps, dt, gait.result.ss_duration + gait.result.ds_duration, limits);
@@ -208,26 +213,60 @@ std::shared_ptr<const CachedBody> Artifacts::result(const JobRecord& job) {
   return body;
 }
 
-std::shared_ptr<const CachedBody> Artifacts::trajectory(const JobRecord& job, const TrajectoryQuery& q) {
+ArtifactBody Artifacts::trajectory(const JobRecord& job, const TrajectoryQuery& q) {
   const std::string key = job.id + "/trajectory/" + point_key(q.point) + "/" + std::to_string(q.half_steps) + "/" +
                           key_number(q.dt) + (q.csv ? "/csv" : "/json");
   if (auto hit = cache_.get(key)) return hit;
   const StoredResult stored = require_result(storage_, job);
   const json doc = parse_stored(stored);
   const io::StoredGait gait = gait_of(doc, job, q.point);
+  const double samples = expected_samples(q.half_steps, q.dt, gait.result.ss_duration + gait.result.ds_duration);
+  const char* content_type = q.csv ? "text/csv; charset=utf-8" : "application/json";
+  if (samples > kStreamedSamples) {
+    // The samples are made on the first piece, so a revalidation (304) samples nothing, and cached
+    // in their compact form, shared by every response sending them: concurrent readers sample once.
+    auto body = std::make_shared<StreamedBody>();
+    body->content_type = content_type;
+    body->etag = strong_etag(stored.etag + "|" + key);
+    // one set of samples for the JSON and the CSV
+    const std::string samples_key = job.id + "/trajectory/" + point_key(q.point) + "/" + std::to_string(q.half_steps) +
+                                    "/" + key_number(q.dt) + "/samples";
+    body->next_piece = [this, gait, q, samples_key, writer = std::shared_ptr<io::TrajectoryTextWriter>()](std::string& piece) mutable {
+      const double cpu = thread_cpu_s();
+      if (!writer) {
+        const auto held = cache_.get_or_compute(samples_key, [&] {
+          Trajectory sampled = sample(gait, q.half_steps, q.dt, config_.limits);
+          sampled.samples.shrink_to_fit();
+          auto trajectory = std::make_shared<const Trajectory>(std::move(sampled));
+          CachedBody b;
+          b.held_bytes = trajectory->samples.capacity() * sizeof(TrajectorySample);
+          b.held = trajectory;
+          return b;
+        });
+        writer = std::make_shared<io::TrajectoryTextWriter>(std::static_pointer_cast<const Trajectory>(held->held),
+                                                            gait.request.robot,
+                                                            q.csv ? io::TrajectoryFormat::kCsv : io::TrajectoryFormat::kJson);
+      }
+      const bool more = writer->next(piece, kStreamedPieceBytes);
+      if (!more) writer.reset();
+      if (metrics_) metrics_->artifact_cpu("trajectory", thread_cpu_s() - cpu);
+      return more;
+    };
+    return body;
+  }
   auto body = cache_.get_or_compute(key, [&] {
     const double cpu = thread_cpu_s();
     const Trajectory traj = sample(gait, q.half_steps, q.dt, config_.limits);
-    CachedBody out = q.csv ? body_of(io::trajectory_to_csv(traj), "text/csv; charset=utf-8")
+    CachedBody out = q.csv ? body_of(io::trajectory_to_csv(traj), content_type)
                            : body_of(io::trajectory_to_json(traj, gait.request.robot)
                                          .dump(-1, ' ', false, json::error_handler_t::replace),
-                                     "application/json");
+                                     content_type);
     if (metrics_) metrics_->artifact_cpu("trajectory", thread_cpu_s() - cpu);
     return out;
   });
-  // A large body leaves its much larger temporaries (samples, the JSON tree) freed but kept by
-  // the allocator; hand them back to the system.
-  if (body->body.size() > (4u << 20)) ::malloc_trim(0);
+  // a body near the streaming threshold leaves its larger temporaries (the JSON tree) freed but
+  // kept by the allocator; hand them back
+  if (body->body.size() > (2u << 20)) ::malloc_trim(0);
   return body;
 }
 

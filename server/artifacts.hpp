@@ -56,7 +56,10 @@ class Artifacts {
   // Each throws ApiError: 409 when the job has no (defined) result, 400 for bad options,
   // 404 for a frame or plot that does not exist.
   std::shared_ptr<const CachedBody> result(const JobRecord& job);
-  std::shared_ptr<const CachedBody> trajectory(const JobRecord& job, const TrajectoryQuery& query);
+  // Up to about kStreamedSamples samples the text is made whole and cached; beyond, it is streamed
+  // (never held whole, never cached: docs/api.md §2).
+  ArtifactBody trajectory(const JobRecord& job, const TrajectoryQuery& query);
+  static constexpr long kStreamedSamples = 2000;
   std::shared_ptr<const CachedBody> animation(const JobRecord& job, const ImageQuery& query);
   std::shared_ptr<const CachedBody> frame(const JobRecord& job, int index, const ImageQuery& query);
   std::shared_ptr<const CachedBody> plot(const JobRecord& job, const std::string& name, const ImageQuery& query);

@@ -20,6 +20,31 @@ struct CachedBody {
   std::string body;
   std::string content_type;
   std::string etag;  // strong, quoted
+  // An object the entry keeps instead of (or besides) a text: the compact samples a streamed
+  // trajectory is written from, shared by every response that sends it. Counted in the cache's
+  // bytes as `held_bytes`.
+  std::shared_ptr<const void> held;
+  std::size_t held_bytes = 0;
+};
+
+// A body too large to hold in memory or cache (a long trajectory): its text is made a piece at a
+// time while it is sent. The ETag is derived from what the body is computed from (the stored
+// result's ETag and the query), so a revalidation costs nothing.
+struct StreamedBody {
+  std::string content_type;
+  std::string etag;  // strong, quoted
+  // Appends the next piece to `piece`; false once the body is complete. Called on the sending
+  // thread, one call after another.
+  std::function<bool(std::string& piece)> next_piece;
+};
+
+// What an artefact route answers: a whole body (cached) or a streamed one.
+struct ArtifactBody {
+  ArtifactBody() = default;
+  ArtifactBody(std::shared_ptr<const CachedBody> body) : whole(std::move(body)) {}  // NOLINT: implicit on purpose
+  ArtifactBody(std::shared_ptr<StreamedBody> body) : streamed(std::move(body)) {}   // NOLINT: implicit on purpose
+  std::shared_ptr<const CachedBody> whole;
+  std::shared_ptr<StreamedBody> streamed;
 };
 
 class ArtifactCache {
@@ -44,7 +69,7 @@ class ArtifactCache {
   };
   void insert_locked(const std::string& key, std::shared_ptr<const CachedBody> value);
   static std::size_t cost(const std::string& key, const CachedBody& v) {
-    return key.size() + v.body.size() + v.content_type.size() + v.etag.size() + 64;
+    return key.size() + v.body.size() + v.held_bytes + v.content_type.size() + v.etag.size() + 64;
   }
 
   const std::size_t max_bytes_;

@@ -68,6 +68,31 @@ void send_body(const httplib::Request& req, httplib::Response& res, std::shared_
   });
 }
 
+void send_streamed(const httplib::Request& req, httplib::Response& res, std::shared_ptr<StreamedBody> body,
+                   const char* cache_control) {
+  res.set_header("ETag", body->etag);
+  res.set_header("Cache-Control", cache_control);
+  if (req.has_header("If-None-Match") && if_none_match(req.get_header_value("If-None-Match"), body->etag)) {
+    res.status = 304;
+    return;
+  }
+  res.status = 200;
+  const std::string type = body->content_type;
+  res.set_chunked_content_provider(type, [body = std::move(body), piece = std::string()](std::size_t, httplib::DataSink& sink) mutable {
+    piece.clear();
+    if (!body->next_piece(piece)) {
+      sink.done();
+      return true;
+    }
+    return sink.write(piece.data(), piece.size());
+  });
+}
+
+void send_artifact(const httplib::Request& req, httplib::Response& res, ArtifactBody body, const char* cache_control) {
+  if (body.streamed) return send_streamed(req, res, std::move(body.streamed), cache_control);
+  send_body(req, res, std::move(body.whole), cache_control);
+}
+
 std::shared_ptr<const CachedBody> json_body(const json& doc) {
   CachedBody b;
   b.body = doc.dump(-1, ' ', false, json::error_handler_t::replace);

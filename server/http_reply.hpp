@@ -36,6 +36,12 @@ void send_json(httplib::Response& res, int status, const nlohmann::json& doc);
 void send_body(const httplib::Request& req, httplib::Response& res, std::shared_ptr<const CachedBody> body,
                const char* cache_control);
 
+// A streamed body, sent with chunked transfer coding; 304 when If-None-Match matches (no piece
+// is made then).
+void send_streamed(const httplib::Request& req, httplib::Response& res, std::shared_ptr<StreamedBody> body,
+                   const char* cache_control);
+void send_artifact(const httplib::Request& req, httplib::Response& res, ArtifactBody body, const char* cache_control);
+
 std::shared_ptr<const CachedBody> json_body(const nlohmann::json& doc);
 
 // The job id of a /v1/jobs/{id}... route; 404 when it is not a job id at all.

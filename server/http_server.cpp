@@ -346,7 +346,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
   // artefacts of a finished job
   const std::string id = require_id(req);
   const std::uint64_t deletions = jobs.deletions();
-  std::shared_ptr<const CachedBody> body;
+  ArtifactBody body;
   switch (route.id) {
     case RouteId::kResult: body = artifacts.result(require_job(id)); break;
     case RouteId::kJobUrdf: body = job_urdf(require_job(id), limits); break;
@@ -375,7 +375,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     default: throw ApiError(500, "internal_error", "unhandled route");
   }
   if (jobs.deletions() != deletions) cache.erase_prefix(id + "/");  // deleted meanwhile: cache nothing of it
-  send_body(req, res, body, kArtifactCacheControl);
+  send_artifact(req, res, std::move(body), kArtifactCacheControl);
 }
 
 // --- HttpServer -------------------------------------------------------------------------------

@@ -288,10 +288,14 @@ ImageQuery parse_image_query(const QueryParams& params, ImageKind kind, const Re
   return q;
 }
 
-void check_sample_count(int half_steps, double dt, double half_step_duration, const RequestLimits& limits) {
+double expected_samples(int half_steps, double dt, double half_step_duration) {
   // Each of the two phases is sampled every dt and at both of its ends.
   const double per_half_step = (std::isfinite(half_step_duration) ? half_step_duration : 0) / dt + 4;
-  const double samples = half_steps * per_half_step;
+  return half_steps * per_half_step;
+}
+
+void check_sample_count(int half_steps, double dt, double half_step_duration, const RequestLimits& limits) {
+  const double samples = expected_samples(half_steps, dt, half_step_duration);
   if (samples > static_cast<double>(limits.max_samples))
     throw ApiError(400, "invalid_parameter",
                    "dt: " + io::number_text(dt) + " s over " + std::to_string(half_steps) + " half steps of " +

@@ -78,6 +78,8 @@ struct ImageQuery {
 };
 ImageQuery parse_image_query(const QueryParams& params, ImageKind kind, const RequestLimits& limits);
 
+// About how many samples a trajectory of `half_steps` half steps sampled every `dt` has.
+double expected_samples(int half_steps, double dt, double half_step_duration);
 // Refuses a trajectory of more than `limits.max_samples` samples for a half step lasting
 // `half_step_duration` seconds (names `dt` as the field to change).
 void check_sample_count(int half_steps, double dt, double half_step_duration, const RequestLimits& limits);

@@ -280,7 +280,7 @@ const char* support_name(Support s) {
 
 }  // namespace
 
-json trajectory_to_json(const Trajectory& traj, const Robot& robot) {
+json trajectory_header_to_json(const Trajectory& traj, const Robot& robot) {
   json doc;
   doc["schema"] = kTrajectorySchema;
   doc["robot"] = robot_to_json(robot);
@@ -291,66 +291,85 @@ json trajectory_to_json(const Trajectory& traj, const Robot& robot) {
   doc["criterion"] = traj.criterion;
   doc["half_steps"] = traj.half_steps;
   doc["limits"] = limits_to_json(traj.limits);
-  json samples = json::array();
-  for (const TrajectorySample& s : traj.samples) {
-    json j;
-    j["t"] = s.t;
-    j["support"] = support_name(s.support);
-    j["hip"] = vec(s.hip);
-    j["hip_velocity"] = vec(s.hip_velocity);
-    j["hip_acceleration"] = vec(s.hip_acceleration);
-    for (int i = 0; i < 5; ++i) {
-      j["angles"][kLinkKeys[i]] = s.angles[i];
-      j["angular_velocities"][kLinkKeys[i]] = s.angular_velocities[i];
-      j["angular_accelerations"][kLinkKeys[i]] = s.angular_accelerations[i];
-    }
-    j["knees"] = {{"a", vec(s.knee_a)}, {"b", vec(s.knee_b)}};
-    j["feet"] = {{"a", vec(s.foot_a)}, {"b", vec(s.foot_b)}};
-    j["torso_top"] = vec(s.torso_top);
-    j["com"] = vec(s.com);
-    for (int i = 0; i < 4; ++i) {
-      j["joint_angles"][kJointKeys[i]] = s.joint_angles[i];
-      j["joint_rates"][kJointKeys[i]] = s.joint_rates[i];
-      j["motor_torques"][kJointKeys[i]] = s.motor_torques[i];
-      j["joint_torques"][kJointKeys[i]] = s.joint_torques[i];
-    }
-    j["reactions"] = {{"a", vec(s.reaction_a)}, {"b", vec(s.reaction_b)}};
-    j["q"] = json::array();
-    for (int i = 0; i < 5; ++i) j["q"].push_back(s.q[i]);
-    samples.push_back(std::move(j));
-  }
-  doc["samples"] = std::move(samples);
+  doc["samples"] = json::array();
   return doc;
 }
 
-std::string trajectory_to_csv(const Trajectory& traj) {
-  std::ostringstream out;
-  out.precision(10);
-  // a comment line first, the schema version and the units; it holds no comma, so a reader that
-  // does not skip '#' lines sees one stray field there, not shifted columns (docs/api.md)
-  out << kTrajectoryCsvComment << "\n";
-  out << "t,support,hip_x,hip_y,hip_vx,hip_vy,hip_ax,hip_ay";
-  for (const char* k : kLinkKeys) out << ",angle_" << k;
-  for (const char* k : kLinkKeys) out << ",angular_velocity_" << k;
-  for (const char* k : kLinkKeys) out << ",angular_acceleration_" << k;
-  out << ",knee_a_x,knee_a_y,knee_b_x,knee_b_y,foot_a_x,foot_a_y,foot_b_x,foot_b_y,torso_top_x,torso_top_y,com_x,com_y";
-  for (const char* prefix : {"joint_angle_", "joint_rate_", "motor_torque_", "joint_torque_"})
-    for (const char* k : kJointKeys) out << "," << prefix << k;
-  out << ",reaction_a_x,reaction_a_y,reaction_b_x,reaction_b_y,q_alpha,q_delta1,q_delta2,q_delta3,q_delta4\n";
-  for (const TrajectorySample& s : traj.samples) {
-    out << s.t << "," << support_name(s.support);
-    for (const Eigen::Vector2d* v : {&s.hip, &s.hip_velocity, &s.hip_acceleration}) out << "," << v->x() << "," << v->y();
-    for (const auto* a : {&s.angles, &s.angular_velocities, &s.angular_accelerations})
-      for (double x : *a) out << "," << x;
-    for (const Eigen::Vector2d* v : {&s.knee_a, &s.knee_b, &s.foot_a, &s.foot_b, &s.torso_top, &s.com})
-      out << "," << v->x() << "," << v->y();
-    for (const auto* a : {&s.joint_angles, &s.joint_rates, &s.motor_torques, &s.joint_torques})
-      for (double x : *a) out << "," << x;
-    out << "," << s.reaction_a.x() << "," << s.reaction_a.y() << "," << s.reaction_b.x() << "," << s.reaction_b.y();
-    for (int i = 0; i < 5; ++i) out << "," << s.q[i];
-    out << "\n";
+json trajectory_sample_to_json(const TrajectorySample& s) {
+  json j;
+  j["t"] = s.t;
+  j["support"] = support_name(s.support);
+  j["hip"] = vec(s.hip);
+  j["hip_velocity"] = vec(s.hip_velocity);
+  j["hip_acceleration"] = vec(s.hip_acceleration);
+  for (int i = 0; i < 5; ++i) {
+    j["angles"][kLinkKeys[i]] = s.angles[i];
+    j["angular_velocities"][kLinkKeys[i]] = s.angular_velocities[i];
+    j["angular_accelerations"][kLinkKeys[i]] = s.angular_accelerations[i];
   }
-  return out.str();
+  j["knees"] = {{"a", vec(s.knee_a)}, {"b", vec(s.knee_b)}};
+  j["feet"] = {{"a", vec(s.foot_a)}, {"b", vec(s.foot_b)}};
+  j["torso_top"] = vec(s.torso_top);
+  j["com"] = vec(s.com);
+  for (int i = 0; i < 4; ++i) {
+    j["joint_angles"][kJointKeys[i]] = s.joint_angles[i];
+    j["joint_rates"][kJointKeys[i]] = s.joint_rates[i];
+    j["motor_torques"][kJointKeys[i]] = s.motor_torques[i];
+    j["joint_torques"][kJointKeys[i]] = s.joint_torques[i];
+  }
+  j["reactions"] = {{"a", vec(s.reaction_a)}, {"b", vec(s.reaction_b)}};
+  j["q"] = json::array();
+  for (int i = 0; i < 5; ++i) j["q"].push_back(s.q[i]);
+  return j;
+}
+
+json trajectory_to_json(const Trajectory& traj, const Robot& robot) {
+  json doc = trajectory_header_to_json(traj, robot);
+  json& samples = doc["samples"];
+  for (const TrajectorySample& s : traj.samples) samples.push_back(trajectory_sample_to_json(s));
+  return doc;
+}
+
+std::string trajectory_csv_header() {
+  std::string out = std::string(kTrajectoryCsvComment) + "\n";
+  out += "t,support,hip_x,hip_y,hip_vx,hip_vy,hip_ax,hip_ay";
+  for (const char* k : kLinkKeys) out += std::string(",angle_") + k;
+  for (const char* k : kLinkKeys) out += std::string(",angular_velocity_") + k;
+  for (const char* k : kLinkKeys) out += std::string(",angular_acceleration_") + k;
+  out += ",knee_a_x,knee_a_y,knee_b_x,knee_b_y,foot_a_x,foot_a_y,foot_b_x,foot_b_y,torso_top_x,torso_top_y,com_x,com_y";
+  for (const char* prefix : {"joint_angle_", "joint_rate_", "motor_torque_", "joint_torque_"})
+    for (const char* k : kJointKeys) out += std::string(",") + prefix + k;
+  out += ",reaction_a_x,reaction_a_y,reaction_b_x,reaction_b_y,q_alpha,q_delta1,q_delta2,q_delta3,q_delta4\n";
+  return out;
+}
+
+void append_trajectory_csv_row(std::string& out, const TrajectorySample& s) {
+  // ten significant digits, as the column table of docs/api.md promises
+  const auto field = [&out](double x) {
+    char text[32];
+    out += ',';
+    out.append(text, static_cast<std::size_t>(std::snprintf(text, sizeof text, "%.10g", x)));
+  };
+  char t[32];
+  out.append(t, static_cast<std::size_t>(std::snprintf(t, sizeof t, "%.10g", s.t)));
+  out += ',';
+  out += support_name(s.support);
+  for (const Eigen::Vector2d* v : {&s.hip, &s.hip_velocity, &s.hip_acceleration}) field(v->x()), field(v->y());
+  for (const auto* a : {&s.angles, &s.angular_velocities, &s.angular_accelerations})
+    for (double x : *a) field(x);
+  for (const Eigen::Vector2d* v : {&s.knee_a, &s.knee_b, &s.foot_a, &s.foot_b, &s.torso_top, &s.com})
+    field(v->x()), field(v->y());
+  for (const auto* a : {&s.joint_angles, &s.joint_rates, &s.motor_torques, &s.joint_torques})
+    for (double x : *a) field(x);
+  for (const Eigen::Vector2d* v : {&s.reaction_a, &s.reaction_b}) field(v->x()), field(v->y());
+  for (int i = 0; i < 5; ++i) field(s.q[i]);
+  out += '\n';
+}
+
+std::string trajectory_to_csv(const Trajectory& traj) {
+  std::string out = trajectory_csv_header();
+  for (const TrajectorySample& s : traj.samples) append_trajectory_csv_row(out, s);
+  return out;
 }
 
 namespace {

@@ -70,6 +70,10 @@ json constraints_to_json(const GaitEvaluator& evaluator, const Evaluation& evalu
 json evaluation_to_json(const GaitEvaluator& evaluator, const Parameters& p, const Evaluation& evaluation);
 
 json trajectory_to_json(const Trajectory& trajectory, const Robot& robot);
+// Its parts, for writing it a piece at a time (trajectory_text.hpp): every field but the samples
+// (with "samples": []), and one sample.
+json trajectory_header_to_json(const Trajectory& trajectory, const Robot& robot);
+json trajectory_sample_to_json(const TrajectorySample& sample);
 // The first line of the CSV: schema version and units (docs/api.md, "Trajectory CSV").
 inline constexpr const char* kTrajectoryCsvComment =
     "# gaitsynth.trajectory/1 csv; SI units: t s; positions m; velocities m/s; accelerations m/s^2; "
@@ -77,6 +81,9 @@ inline constexpr const char* kTrajectoryCsvComment =
     "reactions N; columns: docs/api.md (Trajectory CSV)";
 // The comment line, the column header, then one row per sample.
 std::string trajectory_to_csv(const Trajectory& trajectory);
+// Its parts: the comment and column lines, and one row.
+std::string trajectory_csv_header();
+void append_trajectory_csv_row(std::string& out, const TrajectorySample& sample);
 
 json solver_to_json(const SolverOptions& solver);
 SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const std::string& where = "solver");

@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <set>
 #include <sstream>
 
 #include "engine/initial_guess.hpp"
 #include "engine/io/documents.hpp"
+#include "engine/io/trajectory_text.hpp"
 
 namespace gaitsynth::io {
 namespace {
@@ -455,6 +457,60 @@ TEST_F(TrajectoryDocument, CsvHasAHeaderAndOneLinePerSample) {
     std::getline(cells, first, ',');
     EXPECT_NEAR(std::stod(first), t.samples[i - 1].t, 1e-9 * (1 + t.samples[i - 1].t));
   }
+}
+
+// ---- the trajectory written a piece at a time ---------------------------------------------------
+
+std::string written_in_pieces(const Trajectory& t, TrajectoryFormat format, std::size_t min_bytes, int* pieces) {
+  TrajectoryTextWriter writer(std::make_shared<const Trajectory>(t), rabbit(), format);
+  std::string all, piece;
+  *pieces = 0;
+  while (writer.next(piece, min_bytes)) {
+    EXPECT_FALSE(piece.empty());
+    all += piece;
+    piece.clear();
+    ++*pieces;
+  }
+  EXPECT_TRUE(writer.finished());
+  EXPECT_FALSE(writer.next(piece, min_bytes));  // stays finished
+  EXPECT_TRUE(piece.empty());
+  return all;
+}
+
+TEST_F(TrajectoryDocument, JsonWrittenInPiecesIsTheDocumentByteForByte) {
+  const Trajectory& t = *trajectory_;
+  const std::string whole = trajectory_to_json(t, rabbit()).dump(-1, ' ', false, json::error_handler_t::replace);
+  int pieces = 0;
+  // one sample a piece: the head, every sample, the tail
+  EXPECT_EQ(written_in_pieces(t, TrajectoryFormat::kJson, 1, &pieces), whole);
+  EXPECT_EQ(pieces, static_cast<int>(t.samples.size()) + 2);
+  EXPECT_EQ(written_in_pieces(t, TrajectoryFormat::kJson, 10000, &pieces), whole);
+  EXPECT_GT(pieces, 2);
+  EXPECT_LT(pieces, static_cast<int>(t.samples.size()));
+  EXPECT_EQ(written_in_pieces(t, TrajectoryFormat::kJson, 1u << 30, &pieces), whole);
+  EXPECT_EQ(pieces, 1);
+  // and with no sample at all
+  Trajectory empty = t;
+  empty.samples.clear();
+  EXPECT_EQ(written_in_pieces(empty, TrajectoryFormat::kJson, 1, &pieces),
+            trajectory_to_json(empty, rabbit()).dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+TEST_F(TrajectoryDocument, CsvWrittenInPiecesIsTheTableWithTenDigits) {
+  const Trajectory& t = *trajectory_;
+  int pieces = 0;
+  EXPECT_EQ(written_in_pieces(t, TrajectoryFormat::kCsv, 1, &pieces), trajectory_to_csv(t));
+  EXPECT_EQ(pieces, static_cast<int>(t.samples.size()) + 1);  // the header, then one row a piece
+  // the rows print as a stream at precision 10 would (the table's historic form)
+  std::ostringstream first;
+  first.precision(10);
+  first << t.samples[1].t << "," << (t.samples[1].support == Support::kDouble ? "double" : t.samples[1].support == Support::kLegA ? "a" : "b")
+        << "," << t.samples[1].hip.x() << "," << t.samples[1].hip.y();
+  const std::string csv = trajectory_to_csv(t);
+  std::istringstream in(csv);
+  std::string line;
+  for (int i = 0; i < 4; ++i) std::getline(in, line);  // comment, header, row 0, row 1
+  EXPECT_EQ(line.substr(0, first.str().size()), first.str());
 }
 
 }  // namespace

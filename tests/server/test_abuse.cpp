@@ -164,7 +164,7 @@ TEST(ServerAbuse, SlowReadersOfALargeTrajectoryLeaveOthersServed) {
   ServerProcess server(kServerArgs);
   const std::string id = finished_job(server);
   const std::string big = "/v1/jobs/" + id + "/trajectory?half_steps=20&dt=0.002";
-  {  // computed once, so that the attack measures writing, not sampling
+  {  // sampled once (the samples are cached, their text is not), so that the attack measures writing
     auto c = server.client(120s);
     auto res = c.Get(big.c_str());
     ASSERT_TRUE(res) << httplib::to_string(res.error());
@@ -179,6 +179,73 @@ TEST(ServerAbuse, SlowReadersOfALargeTrajectoryLeaveOthersServed) {
   probe(server, {"/healthz", "/v1/jobs/" + id}, 5);
   attack.drain(64);
   EXPECT_EQ(attack.count_starting("HTTP/1.1 200"), 50) << "every slow reader is being served";
+  EXPECT_EQ(server.stop(), 0);
+}
+
+// A long trajectory is written a piece at a time from its compact samples: sent chunked, never
+// held whole nor cached as text (the cache grows by the samples only, far less than the body),
+// revalidated from its ETag without sampling, and equal to the same trajectory cut shorter.
+TEST(ServerAbuse, LongTrajectoriesAreStreamedNotHeld) {
+  ServerProcess server;
+  const std::string id = finished_job(server);
+  auto c = server.client(120s);
+  const auto cache_bytes = [&] {
+    auto m = c.Get("/metrics");
+    const std::string name = "\ngaitsynth_cache_bytes ";
+    const std::size_t at = m ? m->body.find(name) : std::string::npos;
+    return at == std::string::npos ? -1.0 : std::stod(m->body.substr(at + name.size()));
+  };
+  const double before = cache_bytes();
+  ASSERT_GE(before, 0);
+  std::size_t sample_count = 0;
+  double after_json = -1;
+  for (const std::string format : {"", "&format=csv"}) {
+    const std::string big = "/v1/jobs/" + id + "/trajectory?half_steps=20&dt=0.001" + format;
+    auto res = c.Get(big.c_str());
+    ASSERT_TRUE(res) << httplib::to_string(res.error());
+    ASSERT_EQ(res->status, 200) << res->body.substr(0, 400);
+    EXPECT_EQ(res->get_header_value("Transfer-Encoding"), "chunked") << big;
+    EXPECT_FALSE(res->has_header("Content-Length")) << big;
+    ASSERT_GT(res->body.size(), 10u << 20) << big;
+    const std::string etag = res->get_header_value("ETag");
+    ASSERT_FALSE(etag.empty());
+    if (format.empty()) {
+      // the samples are held (about 0.5 kB each), the 30 MB of text is not
+      EXPECT_LT(cache_bytes() - before, 0.4 * static_cast<double>(res->body.size())) << big;
+      const json doc = json::parse(res->body, nullptr, false);
+      ASSERT_TRUE(doc.is_object());
+      EXPECT_EQ(doc["half_steps"], 20);
+      const json& samples = doc["samples"];
+      ASSERT_GT(samples.size(), 18000u);
+      sample_count = samples.size();
+      // the first half step is the one a short (whole, cached) trajectory has
+      auto small = c.Get(("/v1/jobs/" + id + "/trajectory?half_steps=1&dt=0.001").c_str());
+      ASSERT_TRUE(small && small->status == 200);
+      EXPECT_TRUE(small->has_header("Content-Length"));
+      const json first = json::parse(small->body)["samples"];
+      for (std::size_t i = 0; i < first.size(); ++i) ASSERT_EQ(samples[i], first[i]) << "samples[" << i << "]";
+      double previous = -1;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        ASSERT_GE(samples[i]["t"].get<double>(), previous) << "samples[" << i << "].t";
+        previous = samples[i]["t"].get<double>();
+      }
+      after_json = cache_bytes();
+    } else {
+      EXPECT_EQ(cache_bytes(), after_json) << "the CSV is written from the same held samples";
+      EXPECT_EQ(static_cast<std::size_t>(std::count(res->body.begin(), res->body.end(), '\n')), 2 + sample_count)
+          << "comment, header, one row a sample";
+    }
+    // revalidation: 304, no body, the same ETag
+    auto again = c.Get(big.c_str(), {{"If-None-Match", etag}});
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 304);
+    EXPECT_TRUE(again->body.empty());
+    EXPECT_EQ(again->get_header_value("ETag"), etag);
+    // and the same bytes a second time, from the held samples
+    auto second = c.Get(big.c_str());
+    ASSERT_TRUE(second && second->status == 200);
+    EXPECT_TRUE(second->body == res->body) << big;
+  }
   EXPECT_EQ(server.stop(), 0);
 }
 
