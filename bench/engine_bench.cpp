@@ -33,18 +33,10 @@ Fixture& fixture() {
   return f;
 }
 
-OptimizeRequest request_at(double speed) {
-  OptimizeRequest r;
-  r.speed = speed;
-  r.robot = rabbit();
-  r.limits = default_limits();
-  return r;
-}
-
 const OptimizeResult& optimum_at(double speed) {
   static std::map<double, OptimizeResult> cache;
   auto it = cache.find(speed);
-  if (it == cache.end()) it = cache.emplace(speed, optimize(request_at(speed))).first;
+  if (it == cache.end()) it = cache.emplace(speed, optimize(rabbit_request(speed))).first;
   return it->second;
 }
 
@@ -85,7 +77,7 @@ void BM_EvaluateGaitGradient(benchmark::State& state) {
 BENCHMARK(BM_EvaluateGaitGradient)->Unit(benchmark::kMicrosecond);
 
 void BM_Optimize(benchmark::State& state) {
-  const OptimizeRequest r = request_at(0.3);
+  const OptimizeRequest r = rabbit_request(0.3);
   bool feasible = true;
   for (auto _ : state) feasible = feasible && optimize(r).feasible;
   state.counters["feasible"] = feasible;
@@ -93,7 +85,7 @@ void BM_Optimize(benchmark::State& state) {
 BENCHMARK(BM_Optimize)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_OptimizeWarm(benchmark::State& state) {
-  OptimizeRequest r = request_at(0.3);
+  OptimizeRequest r = rabbit_request(0.3);
   r.warm_start = optimum_at(0.25).parameters;
   bool feasible = true;
   for (auto _ : state) feasible = feasible && optimize(r).feasible;
@@ -106,7 +98,7 @@ void BM_Sweep(benchmark::State& state) {
   int feasible = 0, optimal = 0;
   for (auto _ : state) {
     feasible = optimal = 0;
-    for (const OptimizeResult& r : sweep(request_at(0.3), speeds)) {
+    for (const OptimizeResult& r : sweep(rabbit_request(0.3), speeds)) {
       feasible += r.feasible;
       optimal += r.status == OptimizeStatus::kOptimal;
     }
@@ -123,7 +115,7 @@ void BM_SweepThreads(benchmark::State& state) {
   int feasible = 0;
   for (auto _ : state) {
     feasible = 0;
-    for (const OptimizeResult& r : sweep(request_at(0.3), speeds, {}, nullptr, static_cast<int>(state.range(0))))
+    for (const OptimizeResult& r : sweep(rabbit_request(0.3), speeds, {}, nullptr, static_cast<int>(state.range(0))))
       feasible += r.feasible;
   }
   state.counters["feasible_points"] = feasible;

@@ -83,6 +83,15 @@ struct OptimizeRequest {
   std::optional<Parameters> warm_start;  // starting point instead of the default guess
 };
 
+// The default robot (RABBIT) with its default limits, at `speed`: the request every default starts from.
+inline OptimizeRequest rabbit_request(double speed) {
+  OptimizeRequest r;
+  r.speed = speed;
+  r.robot = rabbit();
+  r.limits = default_limits();
+  return r;
+}
+
 struct OptimizeResult {
   Parameters parameters = Parameters::Zero();
   bool feasible = false;      // every constraint holds under the exact friction law, dense grid

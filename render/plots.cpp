@@ -45,19 +45,38 @@ void add_phases(Chart& chart, const GaitScene& scene) {
   }
 }
 
-// One series of f(sample) versus time, broken at the phase boundaries (the jumps are real).
-template <typename F>
-ChartSeries time_series(const GaitScene& scene, std::string label, Rgba colour, F value) {
+// One series through point(sample), a part per phase: broken at the phase boundaries, where
+// forces and accelerations really jump. Phases where keep(phase) is false are left out.
+template <typename Point, typename Keep>
+ChartSeries phase_series(const GaitScene& scene, std::string label, Rgba colour, Point point, Keep keep) {
   ChartSeries s;
   s.label = std::move(label);
   s.colour = colour;
   s.radius = 1.1;
   for (const GaitPhase& p : scene.phases) {
+    if (!keep(p)) continue;
     std::vector<Vec2> part;
-    for (std::size_t k = p.first; k <= p.last; ++k) part.push_back({scene.samples[k].t, value(scene.samples[k])});
+    for (std::size_t k = p.first; k <= p.last; ++k) part.push_back(point(scene.samples[k]));
     s.parts.push_back(std::move(part));
   }
   return s;
+}
+
+// f(sample) versus time.
+template <typename F>
+ChartSeries time_series(const GaitScene& scene, std::string label, Rgba colour, F value) {
+  return phase_series(scene, std::move(label), colour, [&](const GaitSample& x) { return Vec2{x.t, value(x)}; },
+                      [](const GaitPhase&) { return true; });
+}
+
+// A chart against time, its phases marked.
+Chart time_chart(const GaitScene& scene, const std::string& title, const char* y_title) {
+  Chart chart;
+  chart.title = title + speed_suffix(scene);
+  chart.x_title = "time t (s)";
+  chart.y_title = y_title;
+  add_phases(chart, scene);
+  return chart;
 }
 
 // Γmax(ω), piecewise linear through the template's points, held beyond its ends.
@@ -115,43 +134,23 @@ Chart torque_velocity_chart(const GaitScene& scene, const GaitLimits& limits) {
 
   const char* labels[4] = {"a hip", "a knee", "b hip", "b knee"};
   for (std::size_t m = 0; m < 4; ++m) {
-    ChartSeries s;
-    s.label = labels[m];
-    s.colour = style::leg_colour(m < 2 ? kLegA : kLegB);
-    s.radius = 1.1;
+    ChartSeries s = phase_series(
+        scene, labels[m], style::leg_colour(m < 2 ? kLegA : kLegB),
+        [m](const GaitSample& x) { return Vec2{x.joint_rates[m], x.motor_torques[m]}; }, [](const GaitPhase&) { return true; });
     if (m % 2 == 1) s.dash = {7, 4};
-    for (const GaitPhase& p : scene.phases) {
-      std::vector<Vec2> part;
-      for (std::size_t k = p.first; k <= p.last; ++k)
-        part.push_back({scene.samples[k].joint_rates[m], scene.samples[k].motor_torques[m]});
-      s.parts.push_back(std::move(part));
-    }
     chart.series.push_back(std::move(s));
   }
   return chart;
 }
 
 Chart normal_forces_chart(const GaitScene& scene, const GaitLimits& limits) {
-  Chart chart;
-  chart.title = "Normal ground reactions" + speed_suffix(scene);
-  chart.x_title = "time t (s)";
-  chart.y_title = "normal reaction R_y (N)";
-  add_phases(chart, scene);
-  for (const std::size_t leg : {kLegA, kLegB}) {
-    ChartSeries s;
-    s.label = leg == kLegA ? "foot a" : "foot b";
-    s.colour = style::leg_colour(leg);
-    s.radius = 1.1;
+  Chart chart = time_chart(scene, "Normal ground reactions", "normal reaction R_y (N)");
+  for (const std::size_t leg : {kLegA, kLegB})
     // only while the foot is on the ground
-    for (const GaitPhase& p : scene.phases) {
-      if (!scene.samples[p.first].on_ground(leg)) continue;
-      std::vector<Vec2> part;
-      for (std::size_t k = p.first; k <= p.last; ++k)
-        part.push_back({scene.samples[k].t, scene.samples[k].reactions[leg].y});
-      s.parts.push_back(std::move(part));
-    }
-    chart.series.push_back(std::move(s));
-  }
+    chart.series.push_back(phase_series(
+        scene, leg == kLegA ? "foot a" : "foot b", style::leg_colour(leg),
+        [leg](const GaitSample& x) { return Vec2{x.t, x.reactions[leg].y}; },
+        [&](const GaitPhase& p) { return scene.samples[p.first].on_ground(leg); }));
   ChartLine minimum;
   minimum.value = limits.min_normal_force;
   minimum.label = fmt::format("minimum normal force ({:g} N)", limits.min_normal_force);
@@ -164,11 +163,7 @@ Chart normal_forces_chart(const GaitScene& scene, const GaitLimits& limits) {
 }
 
 Chart joints_chart(const GaitScene& scene) {
-  Chart chart;
-  chart.title = "Joint variables δ_1 to δ_4" + speed_suffix(scene);
-  chart.x_title = "time t (s)";
-  chart.y_title = "joint variable (rad)";
-  add_phases(chart, scene);
+  Chart chart = time_chart(scene, "Joint variables δ_1 to δ_4", "joint variable (rad)");
   const char* labels[4] = {"δ_1 knee 1", "δ_2 hip 1", "δ_3 = δ_2 − hip 2", "δ_4 knee 2"};
   for (std::size_t j = 0; j < 4; ++j)
     chart.series.push_back(
@@ -177,21 +172,13 @@ Chart joints_chart(const GaitScene& scene) {
 }
 
 Chart alpha_chart(const GaitScene& scene) {
-  Chart chart;
-  chart.title = "Stance-leg orientation α" + speed_suffix(scene);
-  chart.x_title = "time t (s)";
-  chart.y_title = "α (rad)";
-  add_phases(chart, scene);
+  Chart chart = time_chart(scene, "Stance-leg orientation α", "α (rad)");
   chart.series.push_back(time_series(scene, "α", style::kSeries[0], [](const GaitSample& s) { return s.q[0]; }));
   return chart;
 }
 
 Chart torque_time_chart(const GaitScene& scene, const GaitLimits& limits) {
-  Chart chart;
-  chart.title = "Motor torques over time" + speed_suffix(scene);
-  chart.x_title = "time t (s)";
-  chart.y_title = "motor torque Γ (N·m)";
-  add_phases(chart, scene);
+  Chart chart = time_chart(scene, "Motor torques over time", "motor torque Γ (N·m)");
   // the same colours and dashes as the torque-velocity plot: leg a blue, leg b orange, knees dashed
   const char* labels[4] = {"a hip", "a knee", "b hip", "b knee"};
   for (std::size_t m = 0; m < 4; ++m) {

@@ -52,15 +52,26 @@ void send_json(httplib::Response& res, int status, const json& doc) {
   res.set_content(doc.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
-void send_body(const httplib::Request& req, httplib::Response& res, std::shared_ptr<const CachedBody> body,
-               const char* cache_control) {
-  res.set_header("ETag", body->etag);
+namespace {
+
+// Sets the validators; true (and 304) when the client's copy is current.
+bool answered_not_modified(const httplib::Request& req, httplib::Response& res, const std::string& etag,
+                           const char* cache_control) {
+  res.set_header("ETag", etag);
   res.set_header("Cache-Control", cache_control);
-  if (req.has_header("If-None-Match") && if_none_match(req.get_header_value("If-None-Match"), body->etag)) {
+  if (req.has_header("If-None-Match") && if_none_match(req.get_header_value("If-None-Match"), etag)) {
     res.status = 304;
-    return;
+    return true;
   }
   res.status = 200;
+  return false;
+}
+
+}  // namespace
+
+void send_body(const httplib::Request& req, httplib::Response& res, std::shared_ptr<const CachedBody> body,
+               const char* cache_control) {
+  if (answered_not_modified(req, res, body->etag, cache_control)) return;
   const std::size_t size = body->body.size();
   const std::string type = body->content_type;
   res.set_content_provider(size, type, [body = std::move(body)](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
@@ -70,13 +81,7 @@ void send_body(const httplib::Request& req, httplib::Response& res, std::shared_
 
 void send_streamed(const httplib::Request& req, httplib::Response& res, std::shared_ptr<StreamedBody> body,
                    const char* cache_control) {
-  res.set_header("ETag", body->etag);
-  res.set_header("Cache-Control", cache_control);
-  if (req.has_header("If-None-Match") && if_none_match(req.get_header_value("If-None-Match"), body->etag)) {
-    res.status = 304;
-    return;
-  }
-  res.status = 200;
+  if (answered_not_modified(req, res, body->etag, cache_control)) return;
   const std::string type = body->content_type;
   res.set_chunked_content_provider(type, [body = std::move(body), piece = std::string()](std::size_t, httplib::DataSink& sink) mutable {
     piece.clear();

@@ -16,16 +16,8 @@
 namespace gaitsynth {
 namespace {
 
-OptimizeRequest request_at(double speed) {
-  OptimizeRequest r;
-  r.speed = speed;
-  r.robot = rabbit();
-  r.limits = default_limits();
-  return r;
-}
-
 const OptimizeResult& optimum_03() {
-  static const OptimizeResult r = optimize(request_at(0.3));
+  static const OptimizeResult r = optimize(rabbit_request(0.3));
   return r;
 }
 
@@ -45,7 +37,7 @@ TEST(Optimizer, FindsAFeasibleOptimumAtPaperSpeed) {
 // optimizer's Chebyshev nodes): every physical limit of docs/method.md §3 holds.
 TEST(Optimizer, OptimumIsFeasibleOnItsSampledTrajectory) {
   const OptimizeResult& r = optimum_03();
-  const OptimizeRequest q = request_at(0.3);
+  const OptimizeRequest q = rabbit_request(0.3);
   const GaitEvaluator ev(q.robot, q.limits, verification_settings(q));
   const Trajectory traj = sample_trajectory(ev, r.parameters, 2, 0.001);
   const Limits& lim = q.limits;
@@ -103,7 +95,7 @@ TEST(Optimizer, OptimumIsFeasibleOnItsSampledTrajectory) {
 // A local minimum: feasible points along random directions do not have a lower criterion.
 TEST(Optimizer, OptimumIsALocalMinimum) {
   const OptimizeResult& r = optimum_03();
-  const OptimizeRequest q = request_at(0.3);
+  const OptimizeRequest q = rabbit_request(0.3);
   const GaitEvaluator ev(q.robot, q.limits, verification_settings(q));
   Evaluation e = ev.make_evaluation();
   std::mt19937_64 rng(42);
@@ -128,7 +120,7 @@ TEST(Optimizer, OptimumIsALocalMinimum) {
 // The paper: "we have tried many random initial conditions ... and always found the same optimal
 // solution". Ours: most random starts reach the default start's optimum.
 TEST(Optimizer, RandomStartsReachTheSameOptimum) {
-  const OptimizeRequest q = request_at(0.3);
+  const OptimizeRequest q = rabbit_request(0.3);
   const GaitEvaluator ev(q.robot, q.limits, verification_settings(q));
   const Parameters guess = initial_guess(ev, 0.3);
   std::mt19937_64 rng(7);
@@ -148,7 +140,7 @@ TEST(Optimizer, RandomStartsReachTheSameOptimum) {
 }
 
 TEST(Optimizer, SameSeedSameResult) {
-  OptimizeRequest q = request_at(0.35);
+  OptimizeRequest q = rabbit_request(0.35);
   q.solver.multistart = 1;
   q.solver.seed = 11;
   const OptimizeResult a = optimize(q), b = optimize(q);
@@ -158,7 +150,7 @@ TEST(Optimizer, SameSeedSameResult) {
 
 TEST(Optimizer, ReportsProgress) {
   std::vector<Progress> seen;
-  const OptimizeResult r = optimize(request_at(0.3), [&](const Progress& p) { seen.push_back(p); });
+  const OptimizeResult r = optimize(rabbit_request(0.3), [&](const Progress& p) { seen.push_back(p); });
   ASSERT_FALSE(seen.empty());
   EXPECT_EQ(seen.back().level, 5);
   for (size_t i = 1; i < seen.size(); ++i) EXPECT_GT(seen[i].evaluations, seen[i - 1].evaluations);
@@ -168,7 +160,7 @@ TEST(Optimizer, ReportsProgress) {
 // Cancelled from another thread once the default start has finished (an event, not a time): the
 // run stops at its next evaluation and keeps the default start's optimum.
 TEST(Optimizer, CancellationStopsAtTheNextEvaluationAndKeepsTheBestPoint) {
-  OptimizeRequest q = request_at(0.3);
+  OptimizeRequest q = rabbit_request(0.3);
   q.solver.multistart = 40;  // far more work than the test waits for
   CancelToken cancel;
   std::atomic<long> evaluations_when_cancelled{-1}, last_evaluation{0};
@@ -199,7 +191,7 @@ TEST(Optimizer, CancellationStopsAtTheNextEvaluationAndKeepsTheBestPoint) {
 // A time limit far below one optimization's work ends the run `time_limit`, having done less than
 // a whole optimization.
 TEST(Optimizer, TimeLimitIsHonoured) {
-  OptimizeRequest q = request_at(0.3);
+  OptimizeRequest q = rabbit_request(0.3);
   q.solver.time_limit_s = 0.01;
   q.solver.multistart = 40;
   const OptimizeResult r = optimize(q);
@@ -210,7 +202,7 @@ TEST(Optimizer, TimeLimitIsHonoured) {
 TEST(Optimizer, BadRequestsAreRejectedClearly) {
   for (double v : {-0.3, 0.0, 100.0, std::nan("")}) {
     try {
-      optimize(request_at(v));
+      optimize(rabbit_request(v));
       ADD_FAILURE() << "speed " << v << " accepted";
     } catch (const std::invalid_argument& e) {
       EXPECT_NE(std::string(e.what()).find("speed"), std::string::npos) << e.what();
@@ -221,7 +213,7 @@ TEST(Optimizer, BadRequestsAreRejectedClearly) {
 // A robot whose legs are far too short for its torso to walk at this speed: the optimizer ends
 // (no crash, no hang) with feasible = false and names what stops it.
 TEST(Optimizer, ImpossibleRobotEndsInfeasibleWithAReason) {
-  OptimizeRequest q = request_at(0.6);
+  OptimizeRequest q = rabbit_request(0.6);
   q.robot.torso.mass = 400;
   q.robot.torso.inertia = 40;
   q.solver.time_limit_s = 10;
@@ -232,7 +224,7 @@ TEST(Optimizer, ImpossibleRobotEndsInfeasibleWithAReason) {
 }
 
 TEST(Optimizer, WarmStartedSweepIsFeasibleAndCriterionGrowsWithSpeed) {
-  const std::vector<OptimizeResult> s = sweep(request_at(0.3), {0.4, 0.2, 0.3});
+  const std::vector<OptimizeResult> s = sweep(rabbit_request(0.3), {0.4, 0.2, 0.3});
   ASSERT_EQ(s.size(), 3u);
   for (const OptimizeResult& r : s) EXPECT_TRUE(r.feasible) << io::status_name(r.status);
   EXPECT_LT(s[0].criterion, s[1].criterion);  // sorted by speed: 0.2, 0.3, 0.4

@@ -22,13 +22,7 @@ namespace gaitsynth::test {
 
 constexpr double kPi = std::numbers::pi;
 
-inline OptimizeRequest default_request(double speed = 0.3) {
-  OptimizeRequest r;
-  r.speed = speed;
-  r.robot = rabbit();
-  r.limits = default_limits();
-  return r;
-}
+inline OptimizeRequest default_request(double speed = 0.3) { return rabbit_request(speed); }
 
 // The feasible optimum at 0.3 m/s, once per binary (a function-local static).
 inline const OptimizeResult& feasible_optimum() {

@@ -9,14 +9,6 @@
 namespace gaitsynth {
 namespace {
 
-OptimizeRequest request_at(double speed) {
-  OptimizeRequest r;
-  r.speed = speed;
-  r.robot = rabbit();
-  r.limits = default_limits();
-  return r;
-}
-
 TEST(SpeedGrid, IsTheExactDecimalAsked) {
   const std::vector<double> g = speed_grid(0.1, 0.8, 0.05);
   ASSERT_EQ(g.size(), 15u);
@@ -33,8 +25,8 @@ TEST(SpeedGrid, IsTheExactDecimalAsked) {
 // feasible, at the same optimum.
 TEST(Sweep, TwoThreadsGiveTheSamePointsAsOne) {
   const std::vector<double> speeds = {0.35, 0.2, 0.3, 0.25};
-  const std::vector<OptimizeResult> one = sweep(request_at(0.3), speeds, {}, nullptr, 1);
-  const std::vector<OptimizeResult> two = sweep(request_at(0.3), speeds, {}, nullptr, 2);
+  const std::vector<OptimizeResult> one = sweep(rabbit_request(0.3), speeds, {}, nullptr, 1);
+  const std::vector<OptimizeResult> two = sweep(rabbit_request(0.3), speeds, {}, nullptr, 2);
   ASSERT_EQ(one.size(), 4u);
   ASSERT_EQ(two.size(), 4u);
   const double sorted[] = {0.2, 0.25, 0.3, 0.35};
@@ -49,7 +41,7 @@ TEST(Sweep, TwoThreadsGiveTheSamePointsAsOne) {
 TEST(Sweep, ProgressFromTwoThreadsNamesEverySpeed) {
   std::vector<int> seen(3, 0);
   int calls = 0;
-  sweep(request_at(0.3), {0.2, 0.3, 0.4},
+  sweep(rabbit_request(0.3), {0.2, 0.3, 0.4},
         [&](const Progress& p) {
           ++calls;  // serialized by the sweep: no lock needed here
           ASSERT_GE(p.sweep_point, 0);
@@ -63,7 +55,7 @@ TEST(Sweep, ProgressFromTwoThreadsNamesEverySpeed) {
 }
 
 TEST(Sweep, BadSpeedIsRejectedBeforeAnyWork) {
-  EXPECT_THROW(sweep(request_at(0.3), {0.2, -1.0}, {}, nullptr, 2), std::invalid_argument);
+  EXPECT_THROW(sweep(rabbit_request(0.3), {0.2, -1.0}, {}, nullptr, 2), std::invalid_argument);
 }
 
 }  // namespace
