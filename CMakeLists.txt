@@ -88,6 +88,8 @@ if(SERVER_SOURCES AND GAITSYNTH_SERVER)
   endif()
   target_compile_definitions(gaitsynth_server PUBLIC
     GAITSYNTH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  # simulation jobs, MJCF and virtual constraints (server/simulation_*.cpp): sim sits below server
+  target_link_libraries(gaitsynth_server PUBLIC gaitsynth_sim)
 endif()
 
 # --- the gaitsynth binary --------------------------------------------------------------------------

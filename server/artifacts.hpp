@@ -46,6 +46,9 @@ class RenderPool {
   bool stop_ = false;
 };
 
+// A simulation job's images draw every sample: half_steps, dt and point are refused (400 naming it).
+void reject_gait_image_parameters(const QueryParams& params);
+
 class Artifacts {
  public:
   // `metrics`, when given, counts the CPU time of sampling trajectories and drawing images.
@@ -60,6 +63,14 @@ class Artifacts {
   std::shared_ptr<const CachedBody> animation(const JobRecord& job, const ImageQuery& query);
   std::shared_ptr<const CachedBody> frame(const JobRecord& job, int index, const ImageQuery& query);
   std::shared_ptr<const CachedBody> plot(const JobRecord& job, const std::string& name, const ImageQuery& query);
+
+  // Simulation jobs, MuJoCo models and virtual constraints (server/simulation_artifacts.cpp). A
+  // simulation's animation and plots are 404 for other jobs; its model.xml is the plant it ran on.
+  std::shared_ptr<const CachedBody> simulation_animation(const JobRecord& job, const ImageQuery& query);
+  std::shared_ptr<const CachedBody> simulation_plot(const JobRecord& job, const std::string& name, const ImageQuery& query);
+  std::shared_ptr<const CachedBody> virtual_constraints(const JobRecord& job);
+  std::shared_ptr<const CachedBody> model_xml(const JobRecord& job, const RequestLimits& limits);
+  static std::shared_ptr<const CachedBody> rabbit_model_xml();
 
  private:
   Storage& storage_;

@@ -182,6 +182,10 @@ const std::vector<ConfigField>& config_fields() {
              "largest width and height of a PNG or GIF"),
       GS_INT("--max-gif-half-steps", "GAITSYNTH_MAX_GIF_HALF_STEPS", "half steps", 1, 100, limits.max_gif_half_steps,
              "half_steps of an animation"),
+      GS_INT("--max-simulation-half-steps", "GAITSYNTH_MAX_SIMULATION_HALF_STEPS", "half steps", 1, 200,
+             limits.max_simulation_half_steps, "half_steps of one closed-loop simulation"),
+      GS_REAL("--max-simulated-time", "GAITSYNTH_MAX_SIMULATED_TIME", "s", 1, 300, limits.max_simulated_time_s,
+              "simulated time of one closed-loop simulation (its max_time)"),
   };
   return fields;
 }

@@ -20,6 +20,7 @@
 #include "server/problem.hpp"
 #include "server/requests.hpp"
 #include "server/routes.hpp"
+#include "server/simulation_jobs.hpp"
 #include "server/static_files.hpp"
 #include "server/urdf_routes.hpp"
 
@@ -340,6 +341,16 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     }
     case RouteId::kImportRobot: return send_json(res, 200, import_robot(req.get_header_value("Content-Type"), req.body));
     case RouteId::kRobotUrdf: return send_body(req, res, rabbit_urdf(), kDocumentCacheControl);
+    case RouteId::kCreateSimulation: {
+      const JobRecord source = require_job(require_id(req));
+      const io::StoredGait gait = simulation_source_gait(source, storage);
+      const JobRequest request = parse_simulation_request(req.body, source.id, gait, limits);
+      const JobRecord job = jobs.submit(request);
+      res.set_header("Location", "/v1/jobs/" + job.id);
+      send_json(res, 202, job_document(job, Artifacts::images_available()));
+      return;
+    }
+    case RouteId::kRobotModelXml: return send_body(req, res, Artifacts::rabbit_model_xml(), kDocumentCacheControl);
     default: break;
   }
 
@@ -347,8 +358,34 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
   const std::string id = require_id(req);
   const std::uint64_t deletions = jobs.deletions();
   std::shared_ptr<const CachedBody> body;
+  // a simulation job draws its own walk and has no gait of its own (server/simulation_artifacts.cpp)
+  if (route.id == RouteId::kAnimation || route.id == RouteId::kPlot || route.id == RouteId::kTrajectory ||
+      route.id == RouteId::kFrame || route.id == RouteId::kJobUrdf) {
+    const JobRecord job = require_job(id);
+    const bool simulation_plot = route.id == RouteId::kPlot && (req.matches[2] == "tracking" || req.matches[2] == "limit-cycle");
+    if (job.kind == JobKind::kSimulation || simulation_plot) {
+      const std::string source = job.request.value("source_job", "");
+      if (route.id == RouteId::kAnimation || route.id == RouteId::kPlot) {
+        reject_gait_image_parameters(req.params);
+        const ImageQuery query = parse_image_query(req.params, ImageKind::kPlot, limits);
+        body = route.id == RouteId::kAnimation ? artifacts.simulation_animation(job, query)
+                                               : artifacts.simulation_plot(job, req.matches[2].str(), query);
+      } else if (route.id == RouteId::kJobUrdf) {
+        const auto source_job = jobs.get(source);
+        if (!source_job) throw not_found("the simulated job " + source + " was deleted; its robot is gone with it");
+        body = job_urdf(*source_job, limits);
+      } else {
+        throw not_found("job " + id + " is a simulation: its samples are in /v1/jobs/" + id +
+                        "/result (gaitsynth.simulation/1), the planned gait's in /v1/jobs/" + source + "/trajectory");
+      }
+      if (jobs.deletions() != deletions) cache.erase_prefix(id + "/");
+      return send_body(req, res, body, kArtifactCacheControl);
+    }
+  }
   switch (route.id) {
     case RouteId::kResult: body = artifacts.result(require_job(id)); break;
+    case RouteId::kJobModelXml: body = artifacts.model_xml(require_job(id), limits); break;
+    case RouteId::kVirtualConstraints: body = artifacts.virtual_constraints(require_job(id)); break;
     case RouteId::kJobUrdf: body = job_urdf(require_job(id), limits); break;
     case RouteId::kTrajectory: {
       const TrajectoryQuery query = parse_trajectory_query(req.params, limits);

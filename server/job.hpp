@@ -14,7 +14,7 @@
 namespace gaitsynth::server {
 
 enum class JobStatus { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
-enum class JobKind { kOptimize, kSweep };
+enum class JobKind { kOptimize, kSweep, kSimulation };
 
 inline constexpr std::array<JobStatus, 5> kAllStatuses = {JobStatus::kQueued, JobStatus::kRunning,
                                                           JobStatus::kSucceeded, JobStatus::kFailed,
@@ -31,7 +31,10 @@ constexpr const char* to_string(JobStatus s) {
   return "?";
 }
 
-constexpr const char* to_string(JobKind k) { return k == JobKind::kSweep ? "sweep" : "optimize"; }
+constexpr const char* to_string(JobKind k) {
+  if (k == JobKind::kSimulation) return "simulation";  // a closed-loop run of another job's gait
+  return k == JobKind::kSweep ? "sweep" : "optimize";
+}
 
 inline std::optional<JobStatus> parse_status(std::string_view s) {
   for (JobStatus st : kAllStatuses)
@@ -42,6 +45,7 @@ inline std::optional<JobStatus> parse_status(std::string_view s) {
 inline std::optional<JobKind> parse_kind(std::string_view s) {
   if (s == "optimize") return JobKind::kOptimize;
   if (s == "sweep") return JobKind::kSweep;
+  if (s == "simulation") return JobKind::kSimulation;
   return std::nullopt;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "server/http_util.hpp"
+#include "server/simulation_jobs.hpp"
 
 namespace gaitsynth::server {
 
@@ -86,6 +87,12 @@ json job_document(const JobRecord& job, bool images) {
               {"result_summary", job.summary.is_object() ? job.summary : json(nullptr)}};
   json links = {{"self", self}, {"events", self + "/events"}};
   if (!is_finished(job.status)) links["cancel"] = self + "/cancel";
+  if (job.kind == JobKind::kSimulation) {
+    add_simulation_links(links, job, images);
+    doc["links"] = links;
+    return doc;
+  }
+  links["model_xml"] = self + "/model.xml";
   if (job.status == JobStatus::kSucceeded) {
     links["result"] = self + "/result";
     const bool sweep = job.kind == JobKind::kSweep;
@@ -95,6 +102,10 @@ json job_document(const JobRecord& job, bool images) {
       const std::string point = sweep ? "?point=0" : "";
       links["trajectory"] = self + "/trajectory" + point;
       links["trajectory_csv"] = self + "/trajectory?" + (sweep ? "point=0&" : "") + "format=csv";
+      if (!sweep) {
+        links["virtual_constraints"] = self + "/virtual-constraints";
+        links["simulations"] = self + "/simulations";  // POST: a closed-loop simulation of this gait
+      }
       if (images) {
         links["animation"] = self + "/animation.gif" + point;
         links["frames"] = self + "/frames/{k}.png" + point;

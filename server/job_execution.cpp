@@ -3,6 +3,7 @@
 #include "engine/io/documents.hpp"
 #include "server/job_document.hpp"
 #include "server/problem.hpp"
+#include "server/simulation_jobs.hpp"
 
 namespace gaitsynth::server {
 
@@ -29,10 +30,13 @@ RequestLimits worker_limits() {
   l.max_multistart = 64;
   l.max_iterations = 10000;
   l.max_sweep_speeds = 200;
+  l.max_simulation_half_steps = 200;
+  l.max_simulated_time_s = 300;
   return l;
 }
 
 double job_time_budget_s(const JobRecord& record, const RequestLimits& limits, double margin_s) {
+  if (record.kind == JobKind::kSimulation) return simulation_time_budget_s(record) + margin_s;
   const JobRequest request = stored_request(record, limits);
   const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size()) : 1.0;
   return request.request.solver.time_limit_s * optimizations + margin_s;

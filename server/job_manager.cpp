@@ -10,6 +10,7 @@
 #include "server/job_errors.hpp"
 #include "server/log.hpp"
 #include "server/shared_jobs.hpp"
+#include "server/simulation_jobs.hpp"
 
 namespace gaitsynth::server {
 
@@ -74,7 +75,7 @@ json JobManager::resolve_warm_start(const std::string& id) {
   const auto source = storage_.job(id);
   if (!source) throw unusable_warm_start("there is no job " + id);
   if (source->kind != JobKind::kOptimize)
-    throw unusable_warm_start("job " + id + " is a sweep; warm starts take the gait of a single-speed job");
+    throw unusable_warm_start("job " + id + " is a " + to_string(source->kind) + " job; warm starts take the gait of a single-speed job");
   if (!is_finished(source->status))
     throw JobError(JobErrorKind::kConflict, "warm_start_not_finished",
                    "warm_start: job " + id + " is " + to_string(source->status) + "; wait until it has succeeded",
@@ -134,6 +135,7 @@ JobRecord JobManager::submit(const JobRequest& request) {
 JobRecord JobManager::snapshot_locked(const ActiveJob& job) const {
   JobRecord r = job.record;
   if (job.has_progress) r.progress = progress_to_json(job.progress, seconds_since(job.started));
+  if (job.simulation_progress.is_object()) r.progress = job.simulation_progress;
   return r;
 }
 
@@ -336,6 +338,41 @@ void JobManager::on_progress(ActiveJob& job, const Progress& p) {
   }
 }
 
+JobOutcome JobManager::run_simulation(const std::shared_ptr<ActiveJob>& job, const JobRecord& record) {
+  {
+    std::lock_guard lock(mutex_);
+    job->deadline = job->started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                       simulation_time_budget_s(record) + config_.job_deadline_margin_s));
+  }
+  ActiveJob* raw = job.get();
+  return execute_simulation(record, storage_, config_.limits,
+                            [this, raw](const json& p) { on_simulation_progress(*raw, p); }, &job->token);
+}
+
+void JobManager::on_simulation_progress(ActiveJob& job, const json& progress) {
+  const auto now = Clock::now();
+  bool persist = false;
+  {
+    std::lock_guard lock(mutex_);
+    job.simulation_progress = progress;
+    if (now - job.last_notify >= kNotifyInterval) {
+      job.last_notify = now;
+      ++job.version;
+      change_cv_.notify_all();
+    }
+    if (now - job.last_persist >= kPersistInterval) {
+      job.last_persist = now;
+      persist = true;
+    }
+  }
+  if (!persist) return;
+  try {
+    storage_.save_progress(job.record.id, progress);
+  } catch (const std::exception& e) {
+    log_event(spdlog::level::err, "storage_error", {{"id", job.record.id}, {"what", e.what()}});
+  }
+}
+
 void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
   JobRecord record;
   {
@@ -345,6 +382,7 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     job->record.attempts += 1;  // `error` keeps a re-queue note until the job ends
     job->record.progress = nullptr;
     job->convergence = ConvergenceHistory();
+    job->simulation_progress = nullptr;
     job->started = Clock::now();
     job->deadline = job->started + std::chrono::hours(24 * 365);  // set once the request is read
     job->last_notify = job->last_persist = job->started;
@@ -363,6 +401,13 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
   JobStatus status = JobStatus::kSucceeded;
   std::string error, result_text;
   json summary;
+  if (record.kind == JobKind::kSimulation) {
+    JobOutcome outcome = run_simulation(job, record);  // never throws
+    status = outcome.status;
+    error = std::move(outcome.error);
+    result_text = std::move(outcome.result_document);
+    summary = std::move(outcome.summary);
+  } else
   try {
     JobRequest request = job_request_from_json(record.request, record.kind, config_.limits);
     if (record.warm_start_parameters.is_object()) {
@@ -421,7 +466,7 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     stop = job->stop;
     limit_s = std::chrono::duration<double>(job->deadline - job->started).count() - config_.job_deadline_margin_s;
     record = snapshot_locked(*job);
-    if (summary.is_object()) summary["convergence"] = job->convergence.to_json();
+    if (summary.is_object() && record.kind != JobKind::kSimulation) summary["convergence"] = job->convergence.to_json();
   }
   const double elapsed = seconds_since(job->started);
   switch (stop) {

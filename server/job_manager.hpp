@@ -22,6 +22,7 @@
 #include "server/config.hpp"
 #include "server/convergence.hpp"
 #include "server/job_errors.hpp"
+#include "server/job_execution.hpp"
 #include "server/job.hpp"
 #include "server/metrics.hpp"
 #include "server/requests.hpp"
@@ -90,6 +91,7 @@ class JobManager {
     Progress progress;
     bool has_progress = false;
     ConvergenceHistory convergence;  // kept with the summary of a succeeded job
+    nlohmann::json simulation_progress;  // a simulation's progress (server/simulation_jobs.hpp), else null
     std::chrono::steady_clock::time_point started;
     std::chrono::steady_clock::time_point deadline;
     std::chrono::steady_clock::time_point last_persist, last_notify;
@@ -99,6 +101,9 @@ class JobManager {
   void watchdog_loop();
   void run(const std::shared_ptr<ActiveJob>& job);
   void on_progress(ActiveJob& job, const Progress& p);
+  // A simulation job (server/simulation_jobs.hpp): its deadline, its run, its progress.
+  JobOutcome run_simulation(const std::shared_ptr<ActiveJob>& job, const JobRecord& record);
+  void on_simulation_progress(ActiveJob& job, const nlohmann::json& progress);
   // The record with its live progress (caller holds mutex_).
   JobRecord snapshot_locked(const ActiveJob& job) const;
   void transition_log(const JobRecord& job, const char* from);

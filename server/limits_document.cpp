@@ -29,6 +29,9 @@ json limits_document(const RequestLimits& limits) {
            {{"size", {{"min", 32}, {"max", limits.max_image_size}, {"unit", "px"}}},
             {"gif_half_steps", {{"min", 1}, {"max", limits.max_gif_half_steps}}}}},
           {"page_size", {{"min", 1}, {"max", limits.max_page_size}}},
+          {"simulation",
+           {{"half_steps", {{"min", 1}, {"max", limits.max_simulation_half_steps}}},
+            {"max_time", {{"min", 0.01}, {"max", limits.max_simulated_time_s}, {"unit", "s"}}}}},
           {"torque_template", {{"default", io::default_torque_template_json()}, {"unit", {"rad/s", "N m"}}}},
           {"fields", io::field_table_json()}};
 }

@@ -98,14 +98,51 @@ CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';
 CREATE INDEX jobs_leases ON jobs (lease_expires_at) WHERE status = 'running';
 )sql";
 
+// Simulation jobs (a closed-loop MuJoCo run of another job's gait, docs/api.md §4): one more kind.
+constexpr std::string_view kV3Sqlite = R"sql(
+CREATE TABLE jobs_v3 (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  kind TEXT NOT NULL CHECK (kind IN ('optimize', 'sweep', 'study_cell', 'simulation')),
+  status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  request TEXT NOT NULL,
+  warm_start_parameters TEXT,
+  created_at INTEGER NOT NULL,
+  started_at INTEGER,
+  finished_at INTEGER,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  progress TEXT,
+  summary TEXT,
+  error TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  lease_token TEXT,
+  lease_expires_at INTEGER,
+  worker TEXT
+);
+INSERT INTO jobs_v3 SELECT seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at,
+                           attempts, progress, summary, error, cancel_requested, lease_token, lease_expires_at, worker
+  FROM jobs;
+DROP TABLE jobs;
+ALTER TABLE jobs_v3 RENAME TO jobs;
+CREATE INDEX jobs_by_status ON jobs (status, seq);
+CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';
+CREATE INDEX jobs_leases ON jobs (lease_expires_at) WHERE status = 'running';
+)sql";
+
+constexpr std::string_view kV3Postgres = R"sql(
+ALTER TABLE jobs DROP CONSTRAINT jobs_kind_check;
+ALTER TABLE jobs ADD CONSTRAINT jobs_kind_check CHECK (kind IN ('optimize', 'sweep', 'study_cell', 'simulation'));
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> list = {
       {1, "jobs and results", kV1Sqlite, kV1Postgres, false},
       {2, "leases for the shared queue; study_cell jobs", kV2Sqlite, kV2Postgres, true},
+      {3, "simulation jobs", kV3Sqlite, kV3Postgres, true},
   };
-  static_assert(kSchemaVersion == 2, "kSchemaVersion is the last migration's version");
+  static_assert(kSchemaVersion == 3, "kSchemaVersion is the last migration's version");
   return list;
 }
 

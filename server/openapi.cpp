@@ -3,9 +3,11 @@
 #include <cctype>
 
 #include "engine/io/documents.hpp"
+#include "engine/io/virtual_constraints_io.hpp"
 #include "server/limits_document.hpp"
 #include "server/problem.hpp"
 #include "server/routes.hpp"
+#include "sim/simulation_io.hpp"
 
 namespace gaitsynth::server {
 
@@ -162,12 +164,15 @@ json schemas(const ServerConfig& config) {
                      {"solver_elapsed_s", {{"type", "number"}}},
                      {"start", {{"type", "integer"}}},
                      {"point", {{"type", "integer"}, {"description", "sweeps: index of the speed under way, increasing speed order"}}},
-                     {"points", sweep_points}}}};
+                     {"points", sweep_points},
+                     {"simulated_time", {{"type", "number"}, {"description", "simulations: simulated seconds so far"}}},
+                     {"half_steps_completed", {{"type", "integer"}, {"description", "simulations"}}},
+                     {"half_steps_requested", {{"type", "integer"}, {"description", "simulations"}}}}}};
   s["Job"] = {{"type", "object"},
               {"required", {"id", "kind", "status", "request", "created_at", "links"}},
               {"properties",
                {{"id", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}},
-                {"kind", {{"type", "string"}, {"enum", {"optimize", "sweep"}}}},
+                {"kind", {{"type", "string"}, {"enum", {"optimize", "sweep", "simulation"}}}},
                 {"status", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
                 {"request", {{"type", "object"}}},
                 {"created_at", {{"type", "string"}, {"format", "date-time"}}},
@@ -185,7 +190,48 @@ json schemas(const ServerConfig& config) {
   s["Result"] = {{"type", "object"},
                  {"description", "gaitsynth.result/1 (single speed) or gaitsynth.sweep/1 (sweep), docs/api.md §1"},
                  {"required", {"schema"}},
-                 {"properties", {{"schema", {{"type", "string"}, {"enum", {io::kResultSchema, io::kSweepSchema}}}}}}};
+                 {"properties", {{"schema", {{"type", "string"}, {"enum", {io::kResultSchema, io::kSweepSchema, sim::kSimulationSchema}}}}}}};
+  s["SimulationRequest"] = {
+      {"type", "object"},
+      {"description", "Settings of a closed-loop simulation (docs/simulation.md); every field optional, an empty body is "
+                      "20 half steps of the plan as it is. Unknown fields, NaN and out-of-range values are 400 naming "
+                      "the field."},
+      {"properties",
+       {{"half_steps", {{"type", "integer"}, {"minimum", 1}, {"maximum", l.max_simulation_half_steps}, {"default", 20}}},
+        {"max_time",
+         {{"type", "number"},
+          {"minimum", 0.01},
+          {"maximum", l.max_simulated_time_s},
+          {"description", "s of simulated time; default four times the planned duration (at least 60 s), capped"}}},
+        {"timestep", {{"type", "number"}, {"minimum", 1e-5}, {"maximum", 0.001}, {"description", "s"}}},
+        {"gains", {{"type", "object"}, {"description", "single_support / double_support: {kp, kd}"}}},
+        {"mass_scale", {{"oneOf", {{{"type", "number"}}, {{"type", "object"}}}},
+                        {"description", "every link's mass and inertia times this, or per link (torso, a_femur, ...)"}}},
+        {"torso_mass_add", {{"type", "number"}, {"minimum", 0}, {"maximum", 100}, {"description", "kg at the torso's CoM"}}},
+        {"friction", nullable({{"type", "number"}, {"minimum", 0.01}, {"maximum", 10}})},
+        {"slope", {{"type", "number"}, {"minimum", -0.3}, {"maximum", 0.3}, {"description", "rad, uphill positive"}}},
+        {"initial_alpha_dot_error", {{"type", "number"}, {"minimum", -5}, {"maximum", 5}, {"description", "rad/s"}}},
+        {"push",
+         {{"type", "object"},
+          {"description", "horizontal push at the hip: impulse N s (+ forward) at time s"},
+          {"required", {"impulse", "time"}},
+          {"properties", {{"impulse", {{"type", "number"}}}, {"time", {{"type", "number"}}}}}}},
+        {"pushes", {{"type", "array"}, {"maxItems", 16}, {"items", {{"type", "object"}}}}},
+        {"sample_dt", {{"type", "number"}, {"minimum", 0.001}, {"maximum", 1}}},
+        {"speed_regulation_gain", {{"type", "number"}, {"minimum", 0}, {"maximum", 2}}},
+        {"double_support_control", {{"type", "string"}, {"enum", {"computed_torque", "pd"}}}},
+        {"fall", {{"type", "object"}, {"description", "min_hip_height, max_torso_lean, max_foot_slip, max_ss_duration_ratio"}}}}},
+      {"additionalProperties", false}};
+  s["VirtualConstraints"] = {
+      {"type", "object"},
+      {"description", "gaitsynth.virtual_constraints/1 (docs/virtual-constraints.md): per phase, each joint's polynomial in "
+                      "the phase variable (power series in s and in alpha, Bezier), the alpha range, and tables of "
+                      "alpha_dot and the feed-forward motor torques"},
+      {"required", {"schema", "single_support", "double_support"}},
+      {"properties",
+       {{"schema", {{"const", io::kVirtualConstraintsSchema}}},
+        {"single_support", {{"type", "object"}}},
+        {"double_support", {{"type", "object"}}}}}};
   s["Trajectory"] = {{"type", "object"},
                      {"description", "gaitsynth.trajectory/1, docs/api.md §1"},
                      {"required", {"schema", "samples"}},
@@ -202,7 +248,7 @@ json path_parameters(const std::string& path) {
                       {"schema", {{"type", "integer"}, {"minimum", 0}}}});
   if (path.find("{name}") != std::string::npos)
     params.push_back({{"name", "name"}, {"in", "path"}, {"required", true},
-                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "torque-time", "criterion-speed"}}}}});
+                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "torque-time", "criterion-speed", "tracking", "limit-cycle"}}}}});
   return params;
 }
 

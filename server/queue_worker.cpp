@@ -8,6 +8,7 @@
 #include "server/http_util.hpp"
 #include "server/job_document.hpp"
 #include "server/log.hpp"
+#include "server/simulation_jobs.hpp"
 
 namespace gaitsynth::server {
 
@@ -107,7 +108,19 @@ void QueueWorker::run(ClaimedJob claimed) {
       log_event(spdlog::level::warn, "storage_error", {{"id", raw->record.id}, {"what", e.what()}});
     }
   };
-  JobOutcome outcome = execute_job(job->record, options_.limits, progress, &job->cancel);
+  // a simulation reports its own progress document (server/simulation_jobs.hpp)
+  const SimulationProgressCallback simulation_progress = [this, raw](const json& p) {
+    if (Clock::now() - raw->last_persist < std::chrono::seconds(1)) return;
+    raw->last_persist = Clock::now();
+    try {
+      if (!storage_.save_progress(raw->record.id, raw->token, p)) stop_job(*raw, Stop::kLeaseLost);
+    } catch (const std::exception& e) {
+      log_event(spdlog::level::warn, "storage_error", {{"id", raw->record.id}, {"what", e.what()}});
+    }
+  };
+  JobOutcome outcome = job->record.kind == JobKind::kSimulation
+                           ? execute_simulation(job->record, storage_, options_.limits, simulation_progress, &job->cancel)
+                           : execute_job(job->record, options_.limits, progress, &job->cancel);
   const double elapsed = seconds_since(job->started);
 
   JobRecord record = job->record;

@@ -39,6 +39,8 @@ struct RequestLimits {
   int max_image_size = 1920;         // px, width and height of a PNG or GIF
   int max_gif_half_steps = 8;        // half steps in an animation
   int max_page_size = 100;
+  int max_simulation_half_steps = 40;  // half_steps of one simulation (POST /v1/jobs/{id}/simulations)
+  double max_simulated_time_s = 120;   // simulated seconds of one simulation (its max_time)
 };
 
 // A validated job or sweep request.

@@ -85,6 +85,23 @@ const std::vector<Route>& routes() {
        "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
        "default and range of every robot and limits field (gaitsynth.server_limits/1)",
        true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
+      // closed-loop simulation in MuJoCo (docs/simulation.md) and the gait as a controller reads it
+      // (docs/virtual-constraints.md); an empty body is a simulation with the default settings
+      {RouteId::kCreateSimulation, "POST", "/v1/jobs/{id}/simulations", R"(/v1/jobs/([^/]+)/simulations)",
+       "createSimulation",
+       "Simulate the gait of a succeeded optimize job in closed loop (MuJoCo): 202 with Location and the job document "
+       "of a `simulation` job, whose result is gaitsynth.simulation/1; 409 when the job has no gait to simulate",
+       true, "application/json", "Job", "SimulationRequest", {202, 400, 401, 404, 409, 411, 413, 415}, {}},
+      {RouteId::kJobModelXml, "GET", "/v1/jobs/{id}/model.xml", R"(/v1/jobs/([^/]+)/model\.xml)", "getJobModelXml",
+       "The robot a job was submitted with as a MuJoCo model (MJCF); for a simulation job the plant it ran on", true,
+       "application/xml", "", "", {200, 304, 401, 404}, {}},
+      {RouteId::kRobotModelXml, "GET", "/v1/robots/rabbit/model.xml", R"(/v1/robots/rabbit/model\.xml)",
+       "getRobotRabbitModelXml", "The default robot and limits as a MuJoCo model (MJCF)", true, "application/xml", "",
+       "", {200, 304, 401}, {}},
+      {RouteId::kVirtualConstraints, "GET", "/v1/jobs/{id}/virtual-constraints", R"(/v1/jobs/([^/]+)/virtual-constraints)",
+       "getJobVirtualConstraints",
+       "The gait's joint references as functions of the phase variable (gaitsynth.virtual_constraints/1)", true,
+       "application/json", "VirtualConstraints", "", {200, 304, 401, 404, 409}, {}},
   };
   return table;
 }

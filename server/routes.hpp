@@ -14,6 +14,7 @@ enum class RouteId {
   kResult, kTrajectory, kAnimation, kFrame, kPlot,
   kImportRobot, kRobotUrdf, kJobUrdf,  // server/urdf_routes.cpp
   kLimits,
+  kCreateSimulation, kJobModelXml, kRobotModelXml, kVirtualConstraints,  // server/simulation_*.cpp
 };
 
 struct QueryParameter {

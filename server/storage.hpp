@@ -140,6 +140,6 @@ std::unique_ptr<Storage> open_storage(const std::string& store_url, const std::s
 std::string random_token();
 
 // The schema version this build writes (the last migration of server/migrations.cpp).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 }  // namespace gaitsynth::server

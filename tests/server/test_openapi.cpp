@@ -147,6 +147,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
     if (r.id == RouteId::kCreateJob) check(r, post_json(c, path, quick_job()));
     else if (r.id == RouteId::kCreateSweep) check(r, post_json(c, path, {{"speeds", {0.3}}, {"solver", {{"time_limit_s", 0.1}}}}));
     else if (r.id == RouteId::kCancelJob) check(r, c.Post(path.c_str()));
+    else if (r.id == RouteId::kCreateSimulation) check(r, post_json(c, path, {{"half_steps", 1}}));
     else if (r.id == RouteId::kImportRobot) check(r, c.Post(path.c_str(), io::export_urdf(rabbit(), default_limits()), "application/xml"));
     else if (r.id == RouteId::kEvents) {
       httplib::Client sc = server_->client();

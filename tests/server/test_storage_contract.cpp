@@ -133,7 +133,7 @@ TEST_P(StorageContract, AVersionOneDatabaseIsMigratedWithItsJobsAndResults) {
             "NOT NULL DEFAULT now()); INSERT INTO gaitsynth_schema (version, what) VALUES (1, 'v1');" + insert);
   else
     raw_sql(std::string(v1.sqlite) + "PRAGMA user_version = 1;" + insert);
-  EXPECT_EQ(store().schema_version(), 2);
+  EXPECT_EQ(store().schema_version(), kSchemaVersion);
   const auto job = store().job("0123456789abcdef0123456789abcdef");
   ASSERT_TRUE(job);
   EXPECT_EQ(job->status, JobStatus::kSucceeded);
@@ -150,6 +150,11 @@ TEST_P(StorageContract, AVersionOneDatabaseIsMigratedWithItsJobsAndResults) {
   // deleting the old job still takes its result along (the foreign key survived the rebuild)
   EXPECT_TRUE(store().remove(job->id));
   EXPECT_FALSE(store().result(job->id));
+  // and the simulation kind is accepted and read back
+  JobRecord simulation = queued_job(8);
+  simulation.kind = JobKind::kSimulation;
+  store().insert(simulation);
+  EXPECT_EQ(store().job(simulation.id)->kind, JobKind::kSimulation);
 }
 
 TEST_P(StorageContract, ADatabaseFromANewerSchemaIsRefused) {

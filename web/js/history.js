@@ -63,13 +63,14 @@ export class HistoryPanel {
       if (this.pending.has(j.id)) continue;
       const s = j.result_summary || {};
       const result = j.status !== 'succeeded' ? ''
+        : j.kind === 'simulation' ? s.verdict || ''
         : j.kind === 'sweep' ? `${s.feasible_points}/${s.points} feasible`
           : s.defined === false ? 'undefined gait' : `C_Γ ${fmt(s.criterion, 5)}${s.feasible ? '' : ' (infeasible)'}`;
       const gait = j.kind === 'optimize' && j.status === 'succeeded' && s.defined !== false;
       const buttons = el('div', { class: 'buttons' },
         el('button', { type: 'button', class: 'secondary small', text: 'Open', 'aria-label': `Open job ${shortId(j.id)}`,
           onclick: () => this.open(j.id) }),
-        el('button', { type: 'button', class: 'secondary small', text: 'Settings', 'aria-label': `Put the settings of job ${shortId(j.id)} into the form`,
+        j.kind === 'simulation' ? null : el('button', { type: 'button', class: 'secondary small', text: 'Settings', 'aria-label': `Put the settings of job ${shortId(j.id)} into the form`,
           onclick: () => this.loadSettings(j.request) }),
         gait ? el('button', { type: 'button', class: 'secondary small', text: 'Compare', 'aria-label': `Compare job ${shortId(j.id)} with the gait on display`,
           onclick: () => this.compare(j.id) }) : null,

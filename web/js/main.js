@@ -13,6 +13,7 @@ import { ComparePanel } from './compare.js';
 import { SweepPanel } from './sweep.js';
 import { HistoryPanel } from './history.js';
 import { Walker } from './walker.js';
+import { SimulatePanel } from './simulate.js';
 
 const $ = (id) => document.getElementById(id);
 const reducedMotion = window.matchMedia && window.matchMedia('(prefers-reduced-motion: reduce)').matches;
@@ -27,6 +28,8 @@ walker.autoplay = !reducedMotion;
 walker.draw();
 const gait = new GaitView(store, walker, { reducedMotion });
 const compare = new ComparePanel(gait);
+const simulate = new SimulatePanel();
+gait.addEventListener('shown', (ev) => simulate.setGait(ev.detail));
 const sweep = new SweepPanel(store, errors, form, {
   open: (id, point) => openGait(id, point),
   onSubmitted: (doc) => { jobBox.clear(); progress.focus(doc); history.schedule(); },
@@ -156,7 +159,7 @@ store.addEventListener('end', (ev) => {
   const doc = ev.detail;
   history.schedule();
   refreshServerStatus();
-  if (doc.kind === 'sweep' || doc.status !== 'succeeded') return;
+  if (doc.kind === 'sweep' || doc.kind === 'simulation' || doc.status !== 'succeeded') return;
   // follow the newest submission (an undefined gait too: its constraints say why); an older job
   // finishing late does not replace it
   if (doc.id === lastSubmitted || !gait.shown) gait.show(doc.id, null, { replaceHistory: doc.id === liveJob });
@@ -191,6 +194,12 @@ async function openJob(id, point = null) {
     if (!whole) doc = await api.job(id);
   } catch (e) {
     $('history-message').textContent = `Could not open job ${shortId(id)}: ${describeError(e)}`;
+    return;
+  }
+  if (doc.kind === 'simulation') {  // its gait, with the simulation in its Simulate panel
+    const source = doc.request && doc.request.source_job;
+    if (source) await openJob(source);
+    if (gait.current && gait.current.id === source) simulate.follow(doc);
     return;
   }
   store.remember(doc);
@@ -289,6 +298,6 @@ start();
 
 // For the end-to-end tests and the curious (read-only by convention).
 window.gaitsynth = {
-  store, form, progress, gait, compare, sweep, history, walker,
+  store, form, progress, gait, compare, sweep, history, walker, simulate,
   sweepChart: sweep.chart, progressChart: progress.chart,
 };

@@ -26,6 +26,8 @@ const TOLERANCE = 1e-5;
 
 export function jobTitle(doc) {
   const r = doc.request || {};
+  if (doc.kind === 'simulation')
+    return `Simulation of job ${String(r.source_job || '').slice(0, 8)} · ${r.half_steps ?? 20} half steps`;
   const friction = r.coulomb_friction === false ? 'no Coulomb friction' : 'Coulomb friction';
   const what = doc.kind === 'sweep'
     ? `Sweep of ${r.speeds.length} speeds, ${fmt(r.speeds[0], 3)}–${fmt(r.speeds[r.speeds.length - 1], 3)} m/s`

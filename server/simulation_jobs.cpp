@@ -1,0 +1,219 @@
+#include "server/simulation_jobs.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "server/problem.hpp"
+#include "sim/simulation_io.hpp"
+
+namespace gaitsynth::server {
+
+using json = nlohmann::json;
+
+namespace {
+
+constexpr const char* kSourceField = "source_job";
+
+// Half steps and durations the request's limits are checked against.
+double half_step_duration_of(const io::StoredGait& gait) {
+  return gait.result.ss_duration + gait.result.ds_duration;
+}
+
+io::StoredGait gait_of_document(const json& doc) {
+  io::StoredGait gait = io::result_from_json(doc);
+  if (!gait.result.defined) throw io::DocumentError("", "the gait is undefined (no half step exists there)");
+  return gait;
+}
+
+}  // namespace
+
+const std::vector<std::string>& simulation_plot_names_offered() {
+  static const std::vector<std::string> names = {"tracking", "limit-cycle"};
+  return names;
+}
+
+io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage) {
+  const std::string& id = source.id;
+  if (source.kind != JobKind::kOptimize)
+    throw ApiError(409, "not_a_gait",
+                   "job " + id + " is a " + to_string(source.kind) +
+                       " job; simulations run the gait of a succeeded single-speed optimize job (POST /v1/jobs)");
+  switch (source.status) {
+    case JobStatus::kQueued:
+    case JobStatus::kRunning:
+      throw ApiError(409, "not_ready", "job " + id + " is " + to_string(source.status) +
+                                           "; its gait can be simulated once it has succeeded");
+    case JobStatus::kFailed:
+    case JobStatus::kCancelled:
+      throw ApiError(409, "no_result", "job " + id + " " + to_string(source.status) + " (" + source.error +
+                                           "); it has no gait to simulate");
+    case JobStatus::kSucceeded: break;
+  }
+  const auto stored = storage.result(id);
+  if (!stored) throw not_found("job " + id + " has no stored result");
+  const json doc = json::parse(stored->document, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) throw ApiError(500, "stored_result_invalid", "the stored result is not JSON");
+  if (!doc.value("defined", false))
+    throw ApiError(409, "undefined_gait",
+                   "the gait of job " + id + " is undefined (no half step exists there); there is nothing to simulate");
+  try {
+    return gait_of_document(doc);
+  } catch (const io::DocumentError& e) {
+    throw ApiError(500, "stored_result_invalid", std::string("the stored result cannot be read: ") + e.what());
+  }
+}
+
+sim::SimulationSettings stored_simulation_settings(const json& request, const RequestLimits& limits,
+                                                   double half_step_duration) {
+  if (!request.is_object()) throw bad_field("", std::string("must be a JSON object, got ") + request.type_name());
+  json body = request;
+  body.erase(kSourceField);
+  sim::SimulationSettings s;
+  try {
+    s = sim::settings_from_json(body, sim::SimulationSettings{});
+  } catch (const io::DocumentError& e) {
+    throw ApiError(400, "invalid_field", e.text(), e.path());
+  }
+  if (s.half_steps > limits.max_simulation_half_steps)
+    throw bad_field("half_steps", "must be at most " + std::to_string(limits.max_simulation_half_steps) +
+                                      " on this server (--max-simulation-half-steps), got " + std::to_string(s.half_steps));
+  // The walk must fit in the simulated time: four times the plan's duration leaves room for a
+  // slow or disturbed walk; without a max_time in the body that much is allowed (at least the
+  // settings' default), within the server's limit.
+  const double needed = s.half_steps * (std::isfinite(half_step_duration) ? half_step_duration : 0);
+  if (body.contains("max_time")) {
+    if (s.max_time > limits.max_simulated_time_s)
+      throw bad_field("max_time", "must be at most " + io::number_text(limits.max_simulated_time_s) +
+                                      " s on this server (--max-simulated-time), got " + io::number_text(s.max_time));
+  } else {
+    s.max_time = std::min(limits.max_simulated_time_s, std::max(s.max_time, 4.0 * needed));
+    if (needed > s.max_time)
+      throw bad_field("half_steps", std::to_string(s.half_steps) + " half steps of this gait take " +
+                                        io::number_text(needed) + " s as planned; this server simulates at most " +
+                                        io::number_text(limits.max_simulated_time_s) + " s (--max-simulated-time)");
+  }
+  for (std::size_t i = 0; i < s.pushes.size(); ++i)
+    if (s.pushes[i].time > s.max_time)
+      throw bad_field(body.contains("pushes") ? "pushes[" + std::to_string(i) + "].time" : std::string("push.time"),
+                      "at " + io::number_text(s.pushes[i].time) + " s is after the end of the simulation (max_time " +
+                          io::number_text(s.max_time) + " s)");
+  if (s.max_time / s.timestep > kMaxSimulationPhysicsSteps)
+    throw bad_field("timestep", io::number_text(s.max_time) + " s at " + io::number_text(s.timestep) + " s are " +
+                                    io::number_text(std::ceil(s.max_time / s.timestep)) + " physics steps; at most " +
+                                    io::number_text(kMaxSimulationPhysicsSteps) + " (raise timestep or lower max_time)");
+  if (s.max_time / s.sample_dt > static_cast<double>(limits.max_samples))
+    throw bad_field("sample_dt", io::number_text(s.max_time) + " s every " + io::number_text(s.sample_dt) +
+                                     " s are more than the " + std::to_string(limits.max_samples) +
+                                     " samples this server stores (--max-samples); raise sample_dt");
+  try {
+    sim::validate(s);
+  } catch (const io::DocumentError& e) {
+    throw ApiError(400, "invalid_field", e.text(), e.path());
+  }
+  return s;
+}
+
+JobRequest parse_simulation_request(std::string_view body, const std::string& source_id, const io::StoredGait& gait,
+                                    const RequestLimits& limits) {
+  // An empty body is the defaults (20 half steps of the plan as it is).
+  json doc = body.empty() ? json::object() : parse_json_body(body, limits.max_json_depth);
+  if (!doc.is_object()) throw bad_field("", std::string("the body must be a JSON object, got ") + doc.type_name());
+  if (doc.contains(kSourceField))
+    throw bad_field(kSourceField, "unknown field: the simulated job is the one in the path");
+  stored_simulation_settings(doc, limits, half_step_duration_of(gait));
+  JobRequest out;
+  out.kind = JobKind::kSimulation;
+  out.request = gait.request;
+  doc[kSourceField] = source_id;
+  out.document = std::move(doc);
+  return out;
+}
+
+double simulation_time_budget_s(const JobRecord& record) {
+  // About 10 µs per 1 ms physics step is measured (BM_Simulate); allow 200 µs, for a loaded
+  // machine. A request that cannot be read gets the largest walk (execute_simulation reports why).
+  double steps = kMaxSimulationPhysicsSteps;
+  try {
+    const double max_time = record.request.value("max_time", 300.0), timestep = record.request.value("timestep", 0.001);
+    if (std::isfinite(max_time) && std::isfinite(timestep) && timestep > 0) steps = std::min(steps, max_time / timestep);
+  } catch (const std::exception&) {
+  }
+  return 30.0 + 2e-4 * steps;
+}
+
+json simulation_summary(const json& doc) {
+  json s = {{"walked", doc.value("walked", false)},
+            {"fell", doc.value("fell", false)},
+            {"verdict", doc.value("verdict", "")},
+            {"half_steps_requested", doc.value("half_steps_requested", 0)},
+            {"half_steps_completed", doc.value("half_steps_completed", 0)},
+            {"simulated_time", doc.value("simulated_time", 0.0)},
+            {"source_job", doc.value(kSourceField, "")}};
+  for (const char* key : {"speed", "step_length"})
+    if (doc.contains(key)) s[key] = doc[key];
+  s["fall_reason"] = doc.contains("fall") && doc["fall"].is_object() ? doc["fall"].value("reason", json(nullptr))
+                                                                     : json(nullptr);
+  return s;
+}
+
+JobOutcome execute_simulation(const JobRecord& record, Storage& storage, const RequestLimits& limits,
+                              const SimulationProgressCallback& progress, CancelToken* cancel) {
+  JobOutcome out;
+  try {
+    const std::string source_id = record.request.value(kSourceField, "");
+    const auto stored = storage.result(source_id);
+    if (!stored) {
+      out.status = JobStatus::kFailed;
+      out.error = "the simulated job " + source_id + " was deleted (or has no result) before the simulation ran";
+      return out;
+    }
+    const json source = json::parse(stored->document);
+    const io::StoredGait gait = gait_of_document(source);
+    const sim::SimulationSettings settings = stored_simulation_settings(record.request, limits, half_step_duration_of(gait));
+    const auto started = std::chrono::steady_clock::now();
+    const sim::SimulationProgress on_progress = [&](double t, int completed) {
+      if (progress)
+        progress({{"simulated_time", t},
+                  {"half_steps_completed", completed},
+                  {"half_steps_requested", settings.half_steps},
+                  {"elapsed_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()}});
+      return !(cancel && cancel->is_cancelled());
+    };
+    const sim::SimulationReport report = sim::simulate(gait, settings, on_progress);
+    json doc = sim::report_to_json(report, settings);
+    doc[kSourceField] = source_id;
+    doc["gait"] = source;
+    out.result_document = doc.dump(-1, ' ', false, json::error_handler_t::replace);
+    out.summary = simulation_summary(doc);
+  } catch (const ApiError& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("the stored request is not valid on this server: ") + e.what();
+  } catch (const io::DocumentError& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("invalid request: ") + e.what();
+  } catch (const std::exception& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("internal error: ") + e.what();
+  } catch (...) {
+    out.status = JobStatus::kFailed;
+    out.error = "internal error";
+  }
+  return out;
+}
+
+void add_simulation_links(json& links, const JobRecord& job, bool images) {
+  const std::string self = "/v1/jobs/" + job.id;
+  const std::string source = job.request.value(kSourceField, "");
+  if (!source.empty()) links["source"] = "/v1/jobs/" + source;
+  links["model_xml"] = self + "/model.xml";
+  if (job.status != JobStatus::kSucceeded) return;
+  links["result"] = self + "/result";
+  if (!images) return;
+  links["animation"] = self + "/animation.gif";
+  json plots = json::object();
+  for (const std::string& name : simulation_plot_names_offered()) plots[name] = self + "/plots/" + name + ".png";
+  links["plots"] = plots;
+}
+
+}  // namespace gaitsynth::server

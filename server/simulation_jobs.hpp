@@ -1,0 +1,72 @@
+// Simulation jobs (docs/api.md §8): POST /v1/jobs/{id}/simulations runs the gait of a succeeded
+// optimize job in closed loop on MuJoCo (sim/, docs/simulation.md) as a job of kind `simulation`,
+// through the same queue, progress, cancellation and storage as the optimizations, locally
+// (JobManager) or on a shared store's workers (QueueWorker).
+//
+// The stored request is the body as sent (the `gaitsynth.simulation/1` settings, sim/simulation_io.hpp)
+// plus `source_job`, the id of the job whose gait is simulated; the worker reads that job's stored
+// result when it starts. The result is the `gaitsynth.simulation/1` report with two more fields:
+// `source_job` and `gait`, the simulated gait's `gaitsynth.result/1` document, so that the
+// simulation can be drawn against its plan and read on its own even after its source is deleted.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/io/documents.hpp"
+#include "engine/optimizer.hpp"
+#include "server/job.hpp"
+#include "server/job_execution.hpp"
+#include "server/requests.hpp"
+#include "server/storage.hpp"
+
+namespace gaitsynth::sim {
+struct SimulationSettings;
+}
+
+namespace gaitsynth::server {
+
+// Physics steps of one simulation at most (max_time / timestep): about 10 s of CPU.
+inline constexpr double kMaxSimulationPhysicsSteps = 1e6;
+
+// The gait of `source` (a job record with live status): 404 when its result is gone, 409 when it
+// is not a succeeded optimize job with a defined gait. Throws ApiError.
+io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage);
+
+// Body of POST /v1/jobs/{source}/simulations against the source's gait: the settings checked
+// (every field by name, sim/simulation_io.hpp), then this server's limits on half steps, simulated
+// time and physics steps. `max_time` defaults to what the half steps need (four times the plan's
+// duration, at least 60 s), capped by the limit. Throws ApiError 400 naming the field.
+JobRequest parse_simulation_request(std::string_view body, const std::string& source_id, const io::StoredGait& gait,
+                                    const RequestLimits& limits);
+
+// The settings of a stored simulation request (its `source_job` set aside). Throws ApiError.
+sim::SimulationSettings stored_simulation_settings(const nlohmann::json& request, const RequestLimits& limits,
+                                                   double half_step_duration);
+
+// Wall-clock seconds a simulation job may take (its physics steps at a pessimistic cost), before
+// any deadline margin.
+double simulation_time_budget_s(const JobRecord& record);
+
+// Progress of a simulation: {simulated_time, half_steps_completed, half_steps_requested, elapsed_s}.
+using SimulationProgressCallback = std::function<void(const nlohmann::json&)>;
+
+// Runs a simulation job to its end, or until `cancel` fires (then the caller's stop reason decides
+// the status). Never throws: a missing source, a bad stored request or a MuJoCo error is a failed
+// outcome with the reason.
+JobOutcome execute_simulation(const JobRecord& record, Storage& storage, const RequestLimits& limits,
+                              const SimulationProgressCallback& progress, CancelToken* cancel);
+
+// The job document's result_summary of a simulation result document.
+nlohmann::json simulation_summary(const nlohmann::json& simulation_document);
+
+// Links of a simulation job's document (source, result, animation, plots, model).
+void add_simulation_links(nlohmann::json& links, const JobRecord& job, bool images);
+
+// The plots a simulation job offers (render's simulation plot names).
+const std::vector<std::string>& simulation_plot_names_offered();
+
+}  // namespace gaitsynth::server
