@@ -488,6 +488,50 @@ async function main() {
     check(gif.ok && bytes.subarray(0, 4).toString('latin1') === 'GIF8', `the GIF link answers ${gif.status} ${gif.headers.get('content-type')}`);
   });
 
+  await step('Simulate: a bad half-step count is named; the gait walks in MuJoCo, a hard push makes it fall; the verdict in one line, both walks and both plots load', async () => {
+    check(!(await page.isDisabled('#sim-submit')), 'Simulate is disabled on a single-speed gait');
+    // the server's limit, named by the server
+    await page.fill('#sim-half-steps', '500');
+    await page.click('#sim-submit');
+    await page.waitForFunction(() => !document.getElementById('sim-error').hidden);
+    check((await text('#sim-error')).startsWith('half_steps:'), `the error reads "${await text('#sim-error')}"`);
+    const imagesOf = (id) => page.evaluate((sim) => ['sim-planned', 'sim-simulated', 'sim-tracking', 'sim-limit-cycle'].map((i) => {
+      const img = document.getElementById(i);
+      return { id: i, src: img.getAttribute('src') || '', ok: img.complete && img.naturalWidth > 0, sim };
+    }), id);
+    const simulate = async (halfSteps, impulse, time) => {
+      await page.fill('#sim-half-steps', String(halfSteps));
+      await page.fill('#sim-push-impulse', String(impulse));
+      await page.fill('#sim-push-time', String(time));
+      await page.fill('#sim-mass-error', '0');
+      await page.click('#sim-submit');
+      await page.waitForFunction(() => /^(walks|falls) /.test(document.getElementById('sim-verdict').textContent), null, { timeout: 90000 });
+      const id = await page.evaluate(() => window.gaitsynth.simulate.job.id);
+      const job = await apiJson(`/v1/jobs/${id}`);
+      check(job.kind === 'simulation' && job.request.source_job === firstJob && job.request.half_steps === halfSteps,
+        `the simulation job ${JSON.stringify(job.request)}`);
+      const verdict = await text('#sim-verdict');
+      check(verdict === job.result_summary.verdict, `the page says "${verdict}", the job "${job.result_summary.verdict}"`);
+      // both walks side by side and the two plots, loaded (the simulated ones are this job's)
+      const end = Date.now() + 60000;
+      let imgs = await imagesOf(id);
+      while (!imgs.every((i) => i.ok)) {
+        if (Date.now() > end) throw new Error(`images did not load: ${JSON.stringify(imgs)}`);
+        await sleep(50);
+        imgs = await imagesOf(id);
+      }
+      check(imgs[0].src.includes(firstJob) && imgs.slice(1).every((i) => i.src.includes(id)), `image sources ${JSON.stringify(imgs)}`);
+      return { verdict, job };
+    };
+    const walk = await simulate(6, 0, 2);
+    check(/^walks 6 half steps at 0\.\d+ m\/s$/.test(walk.verdict), `the walk's verdict reads "${walk.verdict}"`);
+    check(walk.job.result_summary.walked === true, 'the summary says it did not walk');
+    const push = await simulate(8, 80, 1.2);
+    check(/^falls at \d+\.\d+ s: \S.+/.test(push.verdict), `the pushed walk's verdict reads "${push.verdict}"`);
+    check(push.job.request.push.impulse === 80 && push.job.request.push.time === 1.2, 'the push is not in the request');
+    log(`     "${walk.verdict}"; "${push.verdict}"`);
+  });
+
   await step('the speed slider re-optimizes warm-started and the gait follows', async () => {
     // whenever the summary changes, the animation and the plots show the same gait already
     await page.evaluate(() => {
