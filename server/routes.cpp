@@ -61,14 +61,17 @@ const std::vector<Route>& routes() {
         {"format", "string", "json (default) or csv"},
         {"point", "integer", "sweeps: index of the speed"}}},
       {RouteId::kAnimation, "GET", "/v1/jobs/{id}/animation.gif", R"(/v1/jobs/([^/]+)/animation\.gif)",
-       "getJobAnimation", "The stick figure walking, as a looping GIF played at real time", true, "image/gif", "", "",
+       "getJobAnimation",
+       "The stick figure walking, as a looping GIF played at real time; for a simulation job the simulated walk "
+       "with the planned figure ghosted", true, "image/gif", "", "",
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kFrame, "GET", "/v1/jobs/{id}/frames/{k}.png", R"(/v1/jobs/([^/]+)/frames/([^/]+)\.png)",
        "getJobFrame", "Sample k of the trajectory drawn as a PNG", true, "image/png", "", "",
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kPlot, "GET", "/v1/jobs/{id}/plots/{name}.png", R"(/v1/jobs/([^/]+)/plots/([^/]+)\.png)",
        "getJobPlot",
-       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps", true,
+       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps; "
+       "tracking and limit-cycle for simulation jobs", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       // URDF in and out (docs/urdf.md); the import's body is XML, so it has no JSON request schema
       {RouteId::kImportRobot, "POST", "/v1/robots/import", R"(/v1/robots/import)", "importRobot",
