@@ -121,7 +121,10 @@ JobRequest parse_simulation_request(std::string_view body, const std::string& so
   if (!doc.is_object()) throw bad_field("", std::string("the body must be a JSON object, got ") + doc.type_name());
   if (doc.contains(kSourceField))
     throw bad_field(kSourceField, "unknown field: the simulated job is the one in the path");
-  stored_simulation_settings(doc, limits, half_step_duration_of(gait));
+  const sim::SimulationSettings settings = stored_simulation_settings(doc, limits, half_step_duration_of(gait));
+  // the simulated time allowed is part of the stored request, so that a worker with other limits
+  // runs the same simulation
+  if (!doc.contains("max_time")) doc["max_time"] = settings.max_time;
   JobRequest out;
   out.kind = JobKind::kSimulation;
   out.request = gait.request;

@@ -4,8 +4,8 @@
 // (JobManager) or on a shared store's workers (QueueWorker).
 //
 // The stored request is the body as sent (the `gaitsynth.simulation/1` settings, sim/simulation_io.hpp)
-// plus `source_job`, the id of the job whose gait is simulated; the worker reads that job's stored
-// result when it starts. The result is the `gaitsynth.simulation/1` report with two more fields:
+// plus `source_job`, the id of the job whose gait is simulated, and `max_time` when the body left
+// it to the server; the worker reads the source job's stored result when it starts. The result is the `gaitsynth.simulation/1` report with two more fields:
 // `source_job` and `gait`, the simulated gait's `gaitsynth.result/1` document, so that the
 // simulation can be drawn against its plan and read on its own even after its source is deleted.
 #pragma once

@@ -100,6 +100,11 @@ TEST(ServerSimulation, TheOptimumWalksAsPlannedAndIsDrawn) {
   EXPECT_EQ(created["request"]["source_job"], gait.id);
   EXPECT_EQ(created["request"]["half_steps"], 20);
   EXPECT_EQ(created["links"]["source"], "/v1/jobs/" + gait.id);
+  // the simulated time the server allowed is stored with the request: four times the plan's 20 half
+  // steps, at least 60 s
+  const double half_step = gait.result["single_support_duration"].get<double>() +
+                           gait.result["double_support_duration"].get<double>();
+  EXPECT_NEAR(created["request"]["max_time"].get<double>(), std::max(60.0, 4 * 20 * half_step), 1e-9);
 
   const json done = wait_for(c, sim_id, {"succeeded", "failed"}, 180s);
   ASSERT_EQ(done["status"], "succeeded") << done.dump();
