@@ -45,6 +45,16 @@ void require_simulation(const JobRecord& job, const std::string& what) {
                     " job (POST /v1/jobs/" + job.id + "/simulations makes one)");
 }
 
+// A walk that ended at once (a fall within the first sample interval) has nothing to draw.
+void require_samples(const JobRecord& job, const json& simulation) {
+  const json& samples = simulation.contains("samples") ? simulation["samples"] : json();
+  if (!samples.is_array() || samples.size() < 2)
+    throw ApiError(409, "nothing_to_draw", "simulation " + job.id + " ended after " +
+                                               io::number_text(simulation.value("simulated_time", 0.0)) +
+                                               " s with fewer than two samples (" + simulation.value("verdict", "") +
+                                               "); there is no walk to draw");
+}
+
 // The planned gait a simulation ran, from its result document.
 io::StoredGait simulated_gait(const json& simulation) {
   try {
@@ -116,6 +126,7 @@ std::shared_ptr<const CachedBody> Artifacts::simulation_animation(const JobRecor
   if (auto hit = cache_.get(key)) return hit;
   const render::RenderOptions options = simulation_render_options(q);
   const json doc = parse_body(*result(job));
+  require_samples(job, doc);
   const io::StoredGait gait = simulated_gait(doc);
   return cache_.get_or_compute(key, [&] {
     const json plan = planned_trajectory(doc, gait);
@@ -143,6 +154,7 @@ std::shared_ptr<const CachedBody> Artifacts::simulation_plot(const JobRecord& jo
   if (auto hit = cache_.get(key)) return hit;
   const render::RenderOptions options = simulation_render_options(q);
   const json doc = parse_body(*result(job));
+  require_samples(job, doc);
   const io::StoredGait gait = simulated_gait(doc);
   return cache_.get_or_compute(key, [&] {
     const json plan = planned_trajectory(doc, gait);

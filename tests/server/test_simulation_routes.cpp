@@ -369,6 +369,27 @@ TEST(ServerSimulation, BadBodiesAndSourcesAreNamed) {
   EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
 
+TEST(ServerSimulation, AnExtremePlantFallsAndIsStillDrawn) {
+  ServerProcess server;
+  auto c = server.client(60s);
+  const Gait gait = optimized(c);
+  // ten times the mass, 100 kg on the torso and a 500 N s kick at once: a fall with its reason,
+  // never a crash, a hang or a failed job
+  const json body = {{"half_steps", 4}, {"mass_scale", 10}, {"torso_mass_add", 100}, {"push", {{"impulse", 500}, {"time", 0}}}};
+  const std::string id = submit(c, body, path_of(gait.id, "/simulations"))["id"];
+  const json done = wait_for(c, id, {"succeeded", "failed"}, 60s);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  const json& s = done["result_summary"];
+  EXPECT_EQ(s["walked"], false);
+  EXPECT_EQ(s["fell"], true);
+  EXPECT_TRUE(s["fall_reason"].is_string()) << s.dump();
+  EXPECT_EQ(s["verdict"].get<std::string>().rfind("falls at ", 0), 0u) << s.dump();
+  EXPECT_LT(s["half_steps_completed"].get<int>(), 4);
+  expect_gif(c.Get(path_of(id, "/animation.gif?width=160&height=120").c_str()), 160, 120);
+  expect_png(c.Get(path_of(id, "/plots/tracking.png?width=320&height=240").c_str()), 320, 240);
+  expect_png(c.Get(path_of(id, "/plots/limit-cycle.png?width=320&height=240").c_str()), 320, 240);
+}
+
 TEST(ServerSimulation, ARunningSimulationIsCancelled) {
   ServerProcess server;
   auto c = server.client();
