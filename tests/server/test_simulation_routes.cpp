@@ -390,6 +390,27 @@ TEST(ServerSimulation, AnExtremePlantFallsAndIsStillDrawn) {
   expect_png(c.Get(path_of(id, "/plots/limit-cycle.png?width=320&height=240").c_str()), 320, 240);
 }
 
+TEST(ServerSimulation, KilledWhileSimulatingTheJobRunsAgainAfterTheRestart) {
+  ServerProcess server;
+  std::string gait_id, id;
+  {
+    auto c = server.client();
+    gait_id = optimized(c).id;
+    // 10 half steps at a 0.2 ms step: about 50 000 physics steps
+    id = submit(c, {{"half_steps", 10}, {"timestep", 2e-4}}, path_of(gait_id, "/simulations"))["id"];
+    ASSERT_EQ(wait_for(c, id, {"running", "succeeded", "failed"}, 30s)["status"], "running");
+  }
+  server.kill9();
+  server.restart();
+  auto c = server.client();
+  const json done = wait_for(c, id, {"succeeded", "failed", "cancelled"}, 60s);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["attempts"], 2);
+  EXPECT_EQ(done["kind"], "simulation");
+  EXPECT_EQ(done["result_summary"]["half_steps_completed"], 10);
+  EXPECT_EQ(done["result_summary"]["source_job"], gait_id);
+}
+
 TEST(ServerSimulation, ARunningSimulationIsCancelled) {
   ServerProcess server;
   auto c = server.client();
