@@ -343,8 +343,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     case RouteId::kRobotUrdf: return send_body(req, res, rabbit_urdf(), kDocumentCacheControl);
     case RouteId::kCreateSimulation: {
       const JobRecord source = require_job(require_id(req));
-      const io::StoredGait gait = simulation_source_gait(source, storage);
-      const JobRequest request = parse_simulation_request(req.body, source.id, gait, limits);
+      const JobRequest request = parse_simulation_request(req.body, source, storage, limits);
       const JobRecord job = jobs.submit(request);
       res.set_header("Location", "/v1/jobs/" + job.id);
       send_json(res, 202, job_document(job, Artifacts::images_available()));

@@ -198,6 +198,7 @@ json schemas(const ServerConfig& config) {
                       "the field."},
       {"properties",
        {{"half_steps", {{"type", "integer"}, {"minimum", 1}, {"maximum", l.max_simulation_half_steps}, {"default", 20}}},
+        {"point", {{"type", "integer"}, {"minimum", 0}, {"description", "sweeps only (required there): the index of the speed"}}},
         {"max_time",
          {{"type", "number"},
           {"minimum", 0.01},

@@ -92,7 +92,8 @@ const std::vector<Route>& routes() {
       // (docs/virtual-constraints.md); an empty body is a simulation with the default settings
       {RouteId::kCreateSimulation, "POST", "/v1/jobs/{id}/simulations", R"(/v1/jobs/([^/]+)/simulations)",
        "createSimulation",
-       "Simulate the gait of a succeeded optimize job in closed loop (MuJoCo): 202 with Location and the job document "
+       "Simulate the gait of a succeeded optimize job (or a sweep's `point`) in closed loop (MuJoCo): 202 with "
+       "Location and the job document "
        "of a `simulation` job, whose result is gaitsynth.simulation/1; 409 when the job has no gait to simulate",
        true, "application/json", "Job", "SimulationRequest", {202, 400, 401, 404, 409, 411, 413, 415}, {}},
       {RouteId::kJobModelXml, "GET", "/v1/jobs/{id}/model.xml", R"(/v1/jobs/([^/]+)/model\.xml)", "getJobModelXml",

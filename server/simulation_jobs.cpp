@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "server/problem.hpp"
 #include "sim/simulation_io.hpp"
@@ -14,6 +15,7 @@ using json = nlohmann::json;
 namespace {
 
 constexpr const char* kSourceField = "source_job";
+constexpr const char* kPointField = "point";  // sweeps: which speed's gait
 
 // Half steps and durations the request's limits are checked against.
 double half_step_duration_of(const io::StoredGait& gait) {
@@ -26,6 +28,24 @@ io::StoredGait gait_of_document(const json& doc) {
   return gait;
 }
 
+// The gait document of a stored result: the result itself, or point k of a sweep.
+const json& gait_document(const json& doc, const std::optional<int>& point) {
+  if (!point) return doc;
+  const json& points = doc.at("points");
+  if (*point < 0 || *point >= static_cast<int>(points.size()))
+    throw bad_field(kPointField, std::to_string(*point) + " does not exist; the sweep has " + std::to_string(points.size()) +
+                                     " points (0 to " + std::to_string(points.size() - 1) + ")");
+  return points[*point];
+}
+
+std::optional<int> point_of(const json& request) {
+  if (!request.is_object() || !request.contains(kPointField)) return std::nullopt;
+  const json& p = request[kPointField];
+  if (!p.is_number_integer() || p.get<long long>() < 0 || p.get<long long>() > 100000)
+    throw bad_field(kPointField, "must be the index of a speed of the sweep, an integer from 0");
+  return static_cast<int>(p.get<long long>());
+}
+
 }  // namespace
 
 const std::vector<std::string>& simulation_plot_names_offered() {
@@ -33,12 +53,16 @@ const std::vector<std::string>& simulation_plot_names_offered() {
   return names;
 }
 
-io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage) {
+io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage, const std::optional<int>& point) {
   const std::string& id = source.id;
-  if (source.kind != JobKind::kOptimize)
+  if (source.kind != JobKind::kOptimize && source.kind != JobKind::kSweep)
     throw ApiError(409, "not_a_gait",
                    "job " + id + " is a " + to_string(source.kind) +
-                       " job; simulations run the gait of a succeeded single-speed optimize job (POST /v1/jobs)");
+                       " job; simulations run the gait of a succeeded optimize job or of a sweep's point");
+  if (source.kind == JobKind::kSweep && !point)
+    throw bad_field(kPointField, "required for a sweep: the index of the speed whose gait is simulated");
+  if (source.kind != JobKind::kSweep && point)
+    throw bad_field(kPointField, "only for sweeps; job " + id + " optimized a single speed");
   switch (source.status) {
     case JobStatus::kQueued:
     case JobStatus::kRunning:
@@ -54,11 +78,12 @@ io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage)
   if (!stored) throw not_found("job " + id + " has no stored result");
   const json doc = json::parse(stored->document, nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) throw ApiError(500, "stored_result_invalid", "the stored result is not JSON");
-  if (!doc.value("defined", false))
-    throw ApiError(409, "undefined_gait",
-                   "the gait of job " + id + " is undefined (no half step exists there); there is nothing to simulate");
+  const json& gait_doc = gait_document(doc, point);
+  if (!gait_doc.value("defined", false))
+    throw ApiError(409, "undefined_gait", "the gait of job " + id + (point ? " at point " + std::to_string(*point) : "") +
+                                              " is undefined (no half step exists there); there is nothing to simulate");
   try {
-    return gait_of_document(doc);
+    return gait_of_document(gait_doc);
   } catch (const io::DocumentError& e) {
     throw ApiError(500, "stored_result_invalid", std::string("the stored result cannot be read: ") + e.what());
   }
@@ -69,6 +94,7 @@ sim::SimulationSettings stored_simulation_settings(const json& request, const Re
   if (!request.is_object()) throw bad_field("", std::string("must be a JSON object, got ") + request.type_name());
   json body = request;
   body.erase(kSourceField);
+  body.erase(kPointField);
   sim::SimulationSettings s;
   try {
     s = sim::settings_from_json(body, sim::SimulationSettings{});
@@ -114,13 +140,14 @@ sim::SimulationSettings stored_simulation_settings(const json& request, const Re
   return s;
 }
 
-JobRequest parse_simulation_request(std::string_view body, const std::string& source_id, const io::StoredGait& gait,
+JobRequest parse_simulation_request(std::string_view body, const JobRecord& source, Storage& storage,
                                     const RequestLimits& limits) {
   // An empty body is the defaults (20 half steps of the plan as it is).
   json doc = body.empty() ? json::object() : parse_json_body(body, limits.max_json_depth);
   if (!doc.is_object()) throw bad_field("", std::string("the body must be a JSON object, got ") + doc.type_name());
   if (doc.contains(kSourceField))
     throw bad_field(kSourceField, "unknown field: the simulated job is the one in the path");
+  const io::StoredGait gait = simulation_source_gait(source, storage, point_of(doc));
   const sim::SimulationSettings settings = stored_simulation_settings(doc, limits, half_step_duration_of(gait));
   // the simulated time allowed is part of the stored request, so that a worker with other limits
   // runs the same simulation
@@ -128,7 +155,7 @@ JobRequest parse_simulation_request(std::string_view body, const std::string& so
   JobRequest out;
   out.kind = JobKind::kSimulation;
   out.request = gait.request;
-  doc[kSourceField] = source_id;
+  doc[kSourceField] = source.id;
   out.document = std::move(doc);
   return out;
 }
@@ -171,7 +198,7 @@ JobOutcome execute_simulation(const JobRecord& record, Storage& storage, const R
       out.error = "the simulated job " + source_id + " was deleted (or has no result) before the simulation ran";
       return out;
     }
-    const json source = json::parse(stored->document);
+    const json source = gait_document(json::parse(stored->document), point_of(record.request));
     const io::StoredGait gait = gait_of_document(source);
     const sim::SimulationSettings settings = stored_simulation_settings(record.request, limits, half_step_duration_of(gait));
     const auto started = std::chrono::steady_clock::now();

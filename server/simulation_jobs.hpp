@@ -1,16 +1,18 @@
 // Simulation jobs (docs/api.md §8): POST /v1/jobs/{id}/simulations runs the gait of a succeeded
-// optimize job in closed loop on MuJoCo (sim/, docs/simulation.md) as a job of kind `simulation`,
-// through the same queue, progress, cancellation and storage as the optimizations, locally
-// (JobManager) or on a shared store's workers (QueueWorker).
+// optimize job (or of one point of a sweep) in closed loop on MuJoCo (sim/, docs/simulation.md) as
+// a job of kind `simulation`, through the same queue, progress, cancellation and storage as the
+// optimizations, locally (JobManager) or on a shared store's workers (QueueWorker).
 //
-// The stored request is the body as sent (the `gaitsynth.simulation/1` settings, sim/simulation_io.hpp)
-// plus `source_job`, the id of the job whose gait is simulated, and `max_time` when the body left
-// it to the server; the worker reads the source job's stored result when it starts. The result is the `gaitsynth.simulation/1` report with two more fields:
+// The stored request is the body as sent (the settings of sim/simulation_io.hpp; for a sweep,
+// `point` names the speed) plus `source_job`, the id of the job whose gait is simulated, and
+// `max_time` when the body left it to the server; the worker reads the source job's stored result
+// when it starts. The result is the `gaitsynth.simulation/1` report with two more fields:
 // `source_job` and `gait`, the simulated gait's `gaitsynth.result/1` document, so that the
 // simulation can be drawn against its plan and read on its own even after its source is deleted.
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -32,15 +34,16 @@ namespace gaitsynth::server {
 // Physics steps of one simulation at most (max_time / timestep): about 10 s of CPU.
 inline constexpr double kMaxSimulationPhysicsSteps = 1e6;
 
-// The gait of `source` (a job record with live status): 404 when its result is gone, 409 when it
-// is not a succeeded optimize job with a defined gait. Throws ApiError.
-io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage);
+// The gait of `source` (a job record with live status), point k of it for a sweep: 404 when its
+// result is gone, 409 when it is not a succeeded optimize job or sweep with a defined gait there,
+// 400 naming `point` when it is missing for a sweep, given for another job or out of range.
+io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage, const std::optional<int>& point);
 
-// Body of POST /v1/jobs/{source}/simulations against the source's gait: the settings checked
-// (every field by name, sim/simulation_io.hpp), then this server's limits on half steps, simulated
-// time and physics steps. `max_time` defaults to what the half steps need (four times the plan's
-// duration, at least 60 s), capped by the limit. Throws ApiError 400 naming the field.
-JobRequest parse_simulation_request(std::string_view body, const std::string& source_id, const io::StoredGait& gait,
+// Body of POST /v1/jobs/{source}/simulations: the source's gait (above, `point` from the body),
+// then the settings checked (every field by name, sim/simulation_io.hpp), then this server's
+// limits on half steps, simulated time and physics steps. `max_time` defaults to what the half
+// steps need (four times the plan's duration, at least 60 s), capped by the limit. Throws ApiError.
+JobRequest parse_simulation_request(std::string_view body, const JobRecord& source, Storage& storage,
                                     const RequestLimits& limits);
 
 // The settings of a stored simulation request (its `source_job` set aside). Throws ApiError.

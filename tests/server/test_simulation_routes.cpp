@@ -311,12 +311,24 @@ TEST(ServerSimulation, VirtualConstraintsRebuildTheServedTrajectory) {
   EXPECT_LT(worst, 1e-9);
   EXPECT_GT(ss_checked, 300);
   EXPECT_GT(ds_checked, 20);
-  // not a gait: a sweep, an unknown job
-  const std::string sweep = submit(c, {{"speeds", {0.3}}, {"solver", {{"time_limit_s", 0.15}}}}, "/v1/sweeps")["id"];
-  wait_for(c, sweep, {"succeeded", "failed"});
+  // not one gait: a sweep, an unknown job
+  const std::string sweep = submit(c, {{"speeds", {0.3}}, {"solver", {{"time_limit_s", 10}}}}, "/v1/sweeps")["id"];
+  ASSERT_EQ(wait_for(c, sweep, {"succeeded", "failed"}, 60s)["status"], "succeeded");
   expect_problem(c.Get(path_of(sweep, "/virtual-constraints").c_str()), 409);
-  expect_problem(post_json(c, path_of(sweep, "/simulations"), json::object()), 409);
   expect_problem(c.Get("/v1/jobs/0123456789abcdef0123456789abcdef/virtual-constraints"), 404);
+  // a sweep's gait is simulated by the index of its speed
+  expect_problem(post_json(c, path_of(sweep, "/simulations"), json::object()), 400, "point");
+  expect_problem(post_json(c, path_of(sweep, "/simulations"), {{"point", 1}}), 400, "point");
+  expect_problem(post_json(c, path_of(sweep, "/simulations"), {{"point", -1}}), 400, "point");
+  auto created = post_json(c, path_of(sweep, "/simulations"), {{"point", 0}, {"half_steps", 2}});
+  ASSERT_EQ(created->status, 202) << created->body;
+  const std::string sim_id = json::parse(created->body)["id"];
+  const json done = wait_for(c, sim_id, {"succeeded", "failed"}, 60s);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["request"]["point"], 0);
+  EXPECT_EQ(done["result_summary"]["half_steps_completed"], 2);
+  const json sweep_result = parse(c.Get(path_of(sweep, "/result").c_str()));
+  EXPECT_EQ(parse(c.Get(path_of(sim_id, "/result").c_str()))["gait"], sweep_result["points"][0]);
 }
 
 TEST(ServerSimulation, BadBodiesAndSourcesAreNamed) {
@@ -340,6 +352,7 @@ TEST(ServerSimulation, BadBodiesAndSourcesAreNamed) {
       {{{"sample_dt", 0.001}, {"max_time", 100}}, "sample_dt"},  // more samples than the server stores
       {{{"gains", {{"single_support", {{"kp", -1}}}}}}, "gains.single_support.kp"},
       {{{"source_job", gait.id}}, "source_job"},
+      {{{"point", 0}}, "point"},  // only for sweeps
   };
   for (const auto& [body, field] : bad) {
     SCOPED_TRACE(body.dump());

@@ -648,6 +648,19 @@ async function main() {
     check(await page.isVisible('#form-follows'), 'the form does not say it follows the opened gait');
   });
 
+  await step('a sweep point is simulated too, by the index of its speed', async () => {
+    check(!(await page.isDisabled('#sim-submit')), 'Simulate is disabled on a sweep point');
+    await page.fill('#sim-half-steps', '2');
+    await page.fill('#sim-push-impulse', '0');
+    await page.click('#sim-submit');
+    await page.waitForFunction(() => /^(walks|falls) /.test(document.getElementById('sim-verdict').textContent), null, { timeout: 60000 });
+    const id = await page.evaluate(() => window.gaitsynth.simulate.job.id);
+    const job = await apiJson(`/v1/jobs/${id}`);
+    check(job.request.source_job === sweepJob && job.request.point === 2, `the simulation request ${JSON.stringify(job.request)}`);
+    check((await text('#sim-verdict')) === job.result_summary.verdict, 'the verdict differs from the job\'s');
+    await page.waitForFunction(() => { const i = document.getElementById('sim-planned'); return i.complete && i.naturalWidth > 0 && i.src.includes('point=2'); });
+  });
+
   let historyCount = 0;
   await step('the history survives a reload and reopens the gait', async () => {
     const listed = (await apiJson('/v1/jobs?page_size=100')).jobs.length;

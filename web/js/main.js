@@ -198,7 +198,8 @@ async function openJob(id, point = null) {
   }
   if (doc.kind === 'simulation') {  // its gait, with the simulation in its Simulate panel
     const source = doc.request && doc.request.source_job;
-    if (source) await openJob(source);
+    const point = Number.isInteger(doc.request && doc.request.point) ? doc.request.point : null;
+    if (source) await openJob(source, point);
     if (gait.current && gait.current.id === source) simulate.follow(doc);
     return;
   }

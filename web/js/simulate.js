@@ -1,4 +1,4 @@
-// The Simulate panel of a gait: runs the gait on display in closed loop in MuJoCo on the server
+// The Simulate panel of every gait: runs the gait on display (a job's, or a sweep's point) in closed loop in MuJoCo on the server
 // (POST /v1/jobs/{id}/simulations, docs/api.md §8) with the half steps, a push and a mass error
 // asked for, follows the simulation job, and shows its verdict in one line, the planned and the
 // simulated walk side by side, and the tracking and limit-cycle plots.
@@ -52,19 +52,16 @@ export class SimulatePanel {
     $('sim-cancel').addEventListener('click', () => { if (this.job) api.cancel(this.job.id).catch(() => {}); });
   }
 
-  // A gait is on display (GaitView's `shown` detail): simulations of a single-speed job's defined
-  // gait only; a sweep point is simulated by submitting its speed as a job.
+  // A gait is on display (GaitView's `shown` detail): a single-speed job's, or point k of a sweep
+  // (simulated by the index of its speed).
   setGait(current) {
     this.stop();
     this.job = null;
     const defined = current && current.result && current.result.defined;
-    const single = current && (current.point === null || current.point === undefined) && current.job &&
-      current.job.kind === 'optimize';
-    this.gait = defined && single ? { id: current.id } : null;
+    const point = current && current.point !== null && current.point !== undefined ? current.point : null;
+    this.gait = defined ? { id: current.id, point } : null;
     $('sim-submit').disabled = !this.gait;
-    $('sim-note').textContent = !current ? '' : !single
-      ? 'Simulations run the gait of a single-speed job: optimize this speed on its own to simulate it.'
-      : !defined ? 'This gait is undefined: there is no walk to simulate.' : '';
+    $('sim-note').textContent = current && !defined ? 'This gait is undefined: there is no walk to simulate.' : '';
     this.clearOutput();
   }
 
@@ -92,6 +89,7 @@ export class SimulatePanel {
     });
     this.clearOutput();
     if (problems.length) { this.showError(problems.map(([f, m]) => `${f}: ${m}`).join('; ')); return; }
+    if (this.gait.point !== null) body.point = this.gait.point;
     $('sim-submit').disabled = true;
     try {
       this.job = await request('POST', `/v1/jobs/${this.gait.id}/simulations`, body);
@@ -148,8 +146,9 @@ export class SimulatePanel {
       `simulation ${shortId(doc.id)}`,
     ].filter(Boolean).join(' · ');
     const source = (doc.request && doc.request.source_job) || (this.gait && this.gait.id);
+    const point = doc.request && Number.isInteger(doc.request.point) ? `&point=${doc.request.point}` : '';
     const q = (o) => `width=${o.width}&height=${o.height}`;
-    $('sim-planned').src = `/v1/jobs/${source}/animation.gif?${q(GIF)}`;
+    $('sim-planned').src = `/v1/jobs/${source}/animation.gif?${q(GIF)}${point}`;
     $('sim-simulated').src = `/v1/jobs/${doc.id}/animation.gif?${q(GIF)}`;
     $('sim-tracking').src = `/v1/jobs/${doc.id}/plots/tracking.png?${q(PLOT)}`;
     $('sim-limit-cycle').src = `/v1/jobs/${doc.id}/plots/limit-cycle.png?${q(PLOT)}`;
