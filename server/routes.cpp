@@ -61,14 +61,17 @@ const std::vector<Route>& routes() {
         {"format", "string", "json (default) or csv"},
         {"point", "integer", "sweeps: index of the speed"}}},
       {RouteId::kAnimation, "GET", "/v1/jobs/{id}/animation.gif", R"(/v1/jobs/([^/]+)/animation\.gif)",
-       "getJobAnimation", "The stick figure walking, as a looping GIF played at real time", true, "image/gif", "", "",
+       "getJobAnimation",
+       "The stick figure walking, as a looping GIF played at real time; for a simulation job the simulated walk "
+       "with the planned figure ghosted", true, "image/gif", "", "",
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kFrame, "GET", "/v1/jobs/{id}/frames/{k}.png", R"(/v1/jobs/([^/]+)/frames/([^/]+)\.png)",
        "getJobFrame", "Sample k of the trajectory drawn as a PNG", true, "image/png", "", "",
        {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       {RouteId::kPlot, "GET", "/v1/jobs/{id}/plots/{name}.png", R"(/v1/jobs/([^/]+)/plots/([^/]+)\.png)",
        "getJobPlot",
-       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps", true,
+       "A plot of the paper: torque-velocity, normal-forces, joints, alpha, torque-time; criterion-speed for sweeps; "
+       "tracking and limit-cycle for simulation jobs", true,
        "image/png", "", "", {200, 304, 400, 401, 404, 409, 501}, kImageQuery},
       // URDF in and out (docs/urdf.md); the import's body is XML, so it has no JSON request schema
       {RouteId::kImportRobot, "POST", "/v1/robots/import", R"(/v1/robots/import)", "importRobot",
@@ -85,6 +88,24 @@ const std::vector<Route>& routes() {
        "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
        "default and range of every robot and limits field (gaitsynth.server_limits/1)",
        true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
+      // closed-loop simulation in MuJoCo (docs/simulation.md) and the gait as a controller reads it
+      // (docs/virtual-constraints.md); an empty body is a simulation with the default settings
+      {RouteId::kCreateSimulation, "POST", "/v1/jobs/{id}/simulations", R"(/v1/jobs/([^/]+)/simulations)",
+       "createSimulation",
+       "Simulate the gait of a succeeded optimize job (or a sweep's `point`) in closed loop (MuJoCo): 202 with "
+       "Location and the job document "
+       "of a `simulation` job, whose result is gaitsynth.simulation/1; 409 when the job has no gait to simulate",
+       true, "application/json", "Job", "SimulationRequest", {202, 400, 401, 404, 409, 411, 413, 415}, {}},
+      {RouteId::kJobModelXml, "GET", "/v1/jobs/{id}/model.xml", R"(/v1/jobs/([^/]+)/model\.xml)", "getJobModelXml",
+       "The robot a job was submitted with as a MuJoCo model (MJCF); for a simulation job the plant it ran on", true,
+       "application/xml", "", "", {200, 304, 401, 404}, {}},
+      {RouteId::kRobotModelXml, "GET", "/v1/robots/rabbit/model.xml", R"(/v1/robots/rabbit/model\.xml)",
+       "getRobotRabbitModelXml", "The default robot and limits as a MuJoCo model (MJCF)", true, "application/xml", "",
+       "", {200, 304, 401}, {}},
+      {RouteId::kVirtualConstraints, "GET", "/v1/jobs/{id}/virtual-constraints", R"(/v1/jobs/([^/]+)/virtual-constraints)",
+       "getJobVirtualConstraints",
+       "The gait's joint references as functions of the phase variable (gaitsynth.virtual_constraints/1)", true,
+       "application/json", "VirtualConstraints", "", {200, 304, 401, 404, 409}, {}},
   };
   return table;
 }
