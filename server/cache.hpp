@@ -23,7 +23,7 @@ struct CachedBody {
   // An object the entry keeps instead of (or besides) a text: the compact samples a streamed
   // trajectory is written from, shared by every response that sends it. Counted in the cache's
   // bytes as `held_bytes`.
-  std::shared_ptr<const void> held;
+  std::shared_ptr<const void> held{};
   std::size_t held_bytes = 0;
 };
 
