@@ -16,6 +16,7 @@ using Action = std::function<int()>;
 void register_engine_commands(CLI::App& app, Action& action);   // robot, evaluate, optimize, sweep
 void extend_robot_command(CLI::App* robot, Action& action);     // robot --from-urdf, --urdf
 void register_sim_commands(CLI::App& app, Action& action);      // simulate, export
+void register_study_command(CLI::App& app, Action& action);     // study
 #ifdef GAITSYNTH_HAS_RENDER
 void register_render_command(CLI::App& app, Action& action);    // render
 #endif

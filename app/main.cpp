@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   Action action;
   register_engine_commands(app, action);
   register_sim_commands(app, action);
+  register_study_command(app, action);
 #ifdef GAITSYNTH_HAS_RENDER
   register_render_command(app, action);
 #endif

@@ -173,6 +173,8 @@ const std::vector<ConfigField>& config_fields() {
              "largest solver.max_iterations a request may ask for"),
       GS_INT("--max-sweep-speeds", "GAITSYNTH_MAX_SWEEP_SPEEDS", "speeds", 1, 200, limits.max_sweep_speeds,
              "speeds in one sweep"),
+      GS_INT("--max-study-cells", "GAITSYNTH_MAX_STUDY_CELLS", "cells", 1, 1000000, limits.max_study_cells,
+             "cells (robot variants x speeds, one optimization each) in one study"),
       GS_INT("--max-half-steps", "GAITSYNTH_MAX_HALF_STEPS", "half steps", 1, 100, limits.max_half_steps,
              "half_steps of a trajectory, frame or plot"),
       GS_REAL("--min-dt", "GAITSYNTH_MIN_DT", "s", 0.0001, 0.1, limits.min_dt, "smallest trajectory sampling step dt"),

@@ -21,6 +21,7 @@
 #include "server/requests.hpp"
 #include "server/routes.hpp"
 #include "server/static_files.hpp"
+#include "server/study_routes.hpp"
 #include "server/urdf_routes.hpp"
 
 namespace gaitsynth::server {
@@ -43,7 +44,8 @@ struct HttpServer::Impl {
   Impl(const ServerConfig& config, JobManager& jobs, Artifacts& artifacts, Metrics& metrics, Storage& storage,
        ArtifactCache& cache)
       : config(config), jobs(jobs), artifacts(artifacts), metrics(metrics), storage(storage), cache(cache),
-        server(config, metrics), static_files(config.web_dir), event_streams(config, jobs, metrics) {
+        server(config, metrics), static_files(config.web_dir), event_streams(config, jobs, metrics),
+        study_routes(storage, jobs, config, metrics, cache) {
     openapi = json_body(openapi_document(config));
     robot = json_body(io::robot_to_json(rabbit()));
     limits_doc = json_body(limits_document(config.limits));
@@ -59,6 +61,7 @@ struct HttpServer::Impl {
   GuardedServer server;
   StaticFiles static_files;
   EventStreams event_streams;
+  StudyRoutes study_routes;
   std::shared_ptr<const CachedBody> openapi, robot, limits_doc;
   std::atomic<bool> stopping{false};
 
@@ -340,6 +343,12 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     }
     case RouteId::kImportRobot: return send_json(res, 200, import_robot(req.get_header_value("Content-Type"), req.body));
     case RouteId::kRobotUrdf: return send_body(req, res, rabbit_urdf(), kDocumentCacheControl);
+    case RouteId::kCreateStudy:
+    case RouteId::kGetStudy:
+    case RouteId::kDeleteStudy:
+    case RouteId::kCancelStudy:
+    case RouteId::kStudyCells:
+    case RouteId::kStudyEvents: return study_routes.handle(route, req, res);
     default: break;
   }
 
@@ -404,6 +413,7 @@ bool HttpServer::listen() { return impl_->server.listen_after_bind(); }
 void HttpServer::stop() {
   impl_->stopping = true;
   impl_->event_streams.begin_shutdown();
+  impl_->study_routes.begin_shutdown();
   // event streams notice within one wait (0.5 s) and end with a `shutdown` event
   for (int i = 0; i < 40 && impl_->event_streams.open_count() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   impl_->server.stop();

@@ -14,7 +14,7 @@
 namespace gaitsynth::server {
 
 enum class JobStatus { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
-enum class JobKind { kOptimize, kSweep };
+enum class JobKind { kOptimize, kSweep, kStudyCell };
 
 inline constexpr std::array<JobStatus, 5> kAllStatuses = {JobStatus::kQueued, JobStatus::kRunning,
                                                           JobStatus::kSucceeded, JobStatus::kFailed,
@@ -31,7 +31,9 @@ constexpr const char* to_string(JobStatus s) {
   return "?";
 }
 
-constexpr const char* to_string(JobKind k) { return k == JobKind::kSweep ? "sweep" : "optimize"; }
+constexpr const char* to_string(JobKind k) {
+  return k == JobKind::kSweep ? "sweep" : k == JobKind::kStudyCell ? "study_cell" : "optimize";
+}
 
 inline std::optional<JobStatus> parse_status(std::string_view s) {
   for (JobStatus st : kAllStatuses)
@@ -42,6 +44,7 @@ inline std::optional<JobStatus> parse_status(std::string_view s) {
 inline std::optional<JobKind> parse_kind(std::string_view s) {
   if (s == "optimize") return JobKind::kOptimize;
   if (s == "sweep") return JobKind::kSweep;
+  if (s == "study_cell") return JobKind::kStudyCell;
   return std::nullopt;
 }
 

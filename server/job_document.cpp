@@ -67,6 +67,11 @@ json result_summary(const json& doc, JobKind kind) {
       if (solver.contains(key)) s[key] = solver[key];
   }
   if (doc.contains("limiting_constraint")) s["limiting_constraint"] = doc["limiting_constraint"];
+  // a study cell: the neighbour whose gait it started from (server/studies.cpp)
+  if (doc.contains("study") && doc["study"].is_object()) {
+    const json& warm = doc["study"].value("warm_start", json(nullptr));
+    s["warm_start_from"] = warm.is_object() ? warm.value("cell", json(nullptr)) : json(nullptr);
+  }
   return s;
 }
 

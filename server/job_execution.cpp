@@ -11,7 +11,7 @@ using json = nlohmann::json;
 namespace {
 
 JobRequest stored_request(const JobRecord& record, const RequestLimits& limits) {
-  const JobKind parse_as = record.kind == JobKind::kSweep ? JobKind::kSweep : JobKind::kOptimize;
+  const JobKind parse_as = record.kind == JobKind::kSweep || record.kind == JobKind::kStudyCell ? record.kind : JobKind::kOptimize;
   JobRequest request = job_request_from_json(record.request, parse_as, limits);
   if (record.warm_start_parameters.is_object()) {
     json p = record.warm_start_parameters;
@@ -34,7 +34,9 @@ RequestLimits worker_limits() {
 
 double job_time_budget_s(const JobRecord& record, const RequestLimits& limits, double margin_s) {
   const JobRequest request = stored_request(record, limits);
-  const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size()) : 1.0;
+  const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size())
+                               : record.kind == JobKind::kStudyCell ? 2.0  // warm, then cold when that fails
+                                                                    : 1.0;
   return request.request.solver.time_limit_s * optimizations + margin_s;
 }
 

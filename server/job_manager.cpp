@@ -10,6 +10,7 @@
 #include "server/job_errors.hpp"
 #include "server/log.hpp"
 #include "server/shared_jobs.hpp"
+#include "server/studies.hpp"
 
 namespace gaitsynth::server {
 
@@ -73,7 +74,7 @@ JobError unusable_warm_start(const std::string& what) {
 json JobManager::resolve_warm_start(const std::string& id) {
   const auto source = storage_.job(id);
   if (!source) throw unusable_warm_start("there is no job " + id);
-  if (source->kind != JobKind::kOptimize)
+  if (source->kind == JobKind::kSweep)
     throw unusable_warm_start("job " + id + " is a sweep; warm starts take the gait of a single-speed job");
   if (!is_finished(source->status))
     throw JobError(JobErrorKind::kConflict, "warm_start_not_finished",
@@ -129,6 +130,28 @@ JobRecord JobManager::submit(const JobRequest& request) {
   queue_cv_.notify_one();
   transition_log(record, nullptr);
   return record;
+}
+
+void JobManager::submit_study(StudyRecord& study, std::vector<JobRecord>& cells) {
+  if (stopping_)
+    throw JobError(JobErrorKind::kUnavailable, "shutting_down", "the server is shutting down; submit again after it restarts",
+                   "", 10);
+  if (shared_) {
+    storage_.insert_study(study, cells);  // and NOTIFY: idle workers anywhere wake
+    return;
+  }
+  std::lock_guard submit_lock(submit_mutex_);
+  storage_.insert_study(study, cells);
+  {
+    std::lock_guard lock(mutex_);
+    for (const JobRecord& record : cells) {
+      auto job = std::make_shared<ActiveJob>();
+      job->record = record;
+      active_[record.id] = job;
+      queue_.push_back(record.id);  // a study is one submission: its cells may exceed --queue-length
+    }
+  }
+  queue_cv_.notify_all();
 }
 
 JobRecord JobManager::snapshot_locked(const ActiveJob& job) const {
@@ -371,7 +394,9 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
       request.request.warm_start = io::parameters_from_json(p, "warm_start");
     }
     // a sweep optimizes each speed once, and again from scratch when the warm start did not carry over
-    const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size()) : 1.0;
+    const double optimizations = record.kind == JobKind::kSweep ? 2.0 * static_cast<double>(request.speeds.size())
+                                 : record.kind == JobKind::kStudyCell ? 2.0  // warm, then cold when that fails
+                                                                      : 1.0;
     {
       std::lock_guard lock(mutex_);
       job->deadline = job->started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
@@ -380,7 +405,9 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     ActiveJob* raw = job.get();
     const ProgressCallback progress = [this, raw](const Progress& p) { on_progress(*raw, p); };
     json doc;
-    if (record.kind == JobKind::kOptimize) {
+    if (record.kind == JobKind::kStudyCell) {
+      doc = run_study_cell(storage_, record, request, progress, &job->token);
+    } else if (record.kind == JobKind::kOptimize) {
       const OptimizeResult r = optimize(request.request, progress, &job->token);
       doc = io::result_to_json(request.request, r);
     } else {

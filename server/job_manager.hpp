@@ -52,6 +52,10 @@ class JobManager {
   // unusable warm start.
   JobRecord submit(const JobRequest& request);
 
+  // Stores a study and its cells (jobs of kind study_cell) and queues the cells, in index order.
+  // Throws JobError kUnavailable when the service is stopping.
+  void submit_study(StudyRecord& study, std::vector<JobRecord>& cells);
+
   // The job with live progress, nullopt when unknown.
   std::optional<JobRecord> get(const std::string& id);
   JobPage list(const ListQuery& query);

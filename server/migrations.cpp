@@ -98,14 +98,52 @@ CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';
 CREATE INDEX jobs_leases ON jobs (lease_expires_at) WHERE status = 'running';
 )sql";
 
+// Studies (server/studies.cpp): one row per study, and the link of each cell job to its study
+// and its place in the grid. Deleting a study deletes its links; the cells are jobs and go with
+// their own deletion.
+constexpr std::string_view kV3Sqlite = R"sql(
+CREATE TABLE studies (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  spec TEXT NOT NULL,
+  cells INTEGER NOT NULL,
+  created_at INTEGER NOT NULL,
+  cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE study_cells (
+  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  study_id TEXT NOT NULL REFERENCES studies (id) ON DELETE CASCADE,
+  cell_index INTEGER NOT NULL,
+  UNIQUE (study_id, cell_index)
+);
+)sql";
+
+constexpr std::string_view kV3Postgres = R"sql(
+CREATE TABLE studies (
+  seq BIGSERIAL PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  spec TEXT NOT NULL,
+  cells INTEGER NOT NULL,
+  created_at BIGINT NOT NULL,
+  cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE study_cells (
+  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  study_id TEXT NOT NULL REFERENCES studies (id) ON DELETE CASCADE,
+  cell_index INTEGER NOT NULL,
+  UNIQUE (study_id, cell_index)
+);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> list = {
       {1, "jobs and results", kV1Sqlite, kV1Postgres, false},
       {2, "leases for the shared queue; study_cell jobs", kV2Sqlite, kV2Postgres, true},
+      {3, "studies and the link of their cells", kV3Sqlite, kV3Postgres, false},
   };
-  static_assert(kSchemaVersion == 2, "kSchemaVersion is the last migration's version");
+  static_assert(kSchemaVersion == 3, "kSchemaVersion is the last migration's version");
   return list;
 }
 

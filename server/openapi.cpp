@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "engine/io/documents.hpp"
+#include "engine/io/study_document.hpp"
 #include "server/limits_document.hpp"
 #include "server/problem.hpp"
 #include "server/routes.hpp"
@@ -167,7 +168,7 @@ json schemas(const ServerConfig& config) {
               {"required", {"id", "kind", "status", "request", "created_at", "links"}},
               {"properties",
                {{"id", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}},
-                {"kind", {{"type", "string"}, {"enum", {"optimize", "sweep"}}}},
+                {"kind", {{"type", "string"}, {"enum", {"optimize", "sweep", "study_cell"}}}},
                 {"status", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
                 {"request", {{"type", "object"}}},
                 {"created_at", {{"type", "string"}, {"format", "date-time"}}},
@@ -190,6 +191,43 @@ json schemas(const ServerConfig& config) {
                      {"description", "gaitsynth.trajectory/1, docs/api.md §1"},
                      {"required", {"schema", "samples"}},
                      {"properties", {{"schema", {{"const", io::kTrajectorySchema}}}, {"samples", {{"type", "array"}}}}}};
+  // design studies (docs/api.md, "Studies")
+  const json values = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 1}};
+  const json range = {{"type", "object"},
+                      {"required", {"from", "to", "steps"}},
+                      {"properties", {{"from", {{"type", "number"}}}, {"to", {{"type", "number"}}}, {"steps", {{"type", "integer"}, {"minimum", 1}}}}}};
+  json axis_props = {{"field", {{"type", "string"}, {"description", "robot.<field> or limits.<field>, e.g. robot.links.torso.mass, limits.torque_template[0][1]"}}},
+                     {"values", values},
+                     {"from", {{"type", "number"}}},
+                     {"to", {{"type", "number"}}},
+                     {"steps", {{"type", "integer"}, {"minimum", 1}}}};
+  s["StudyRequest"] = {
+      {"type", "object"},
+      {"required", {"axes", "speeds"}},
+      {"description", "at most --max-study-cells cells (the product of the axes' sizes and the speeds)"},
+      {"properties",
+       {{"schema", {{"const", io::kStudySchema}}},
+        {"name", {{"type", "string"}}},
+        {"base", {{"type", "object"}, {"properties", {{"robot", ref("Robot")}, {"limits", {{"type", "object"}}}, {"coulomb_friction", {{"type", "boolean"}}}, {"solver", {{"type", "object"}}}}}, {"additionalProperties", false}}},
+        {"axes", {{"type", "array"}, {"items", {{"type", "object"}, {"required", {"field"}}, {"properties", axis_props}, {"additionalProperties", false}}}}},
+        {"speeds", {{"oneOf", {values, range}}, {"description", "m/s, strictly increasing"}}}}},
+      {"additionalProperties", false}};
+  const json count = {{"type", "integer"}};
+  s["Study"] = {{"type", "object"},
+                {"required", {"id", "status", "cells", "counts", "progress", "links"}},
+                {"properties",
+                 {{"id", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}},
+                  {"status", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "cancelled"}}}},
+                  {"cells", count},
+                  {"axes", {{"type", "array"}}},
+                  {"speeds", {{"type", "array"}, {"items", {{"type", "number"}}}}},
+                  {"counts", {{"type", "object"}, {"properties", {{"queued", count}, {"running", count}, {"done", count}, {"feasible", count}, {"failed", count}, {"cancelled", count}}}}},
+                  {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+                  {"eta_s", nullable({{"type", "number"}})},
+                  {"links", {{"type", "object"}}}}}};
+  s["StudyCells"] = {{"type", "object"},
+                     {"required", {"cells"}},
+                     {"properties", {{"cells", {{"type", "array"}, {"items", {{"type", "object"}}}}}, {"next_page_token", {{"type", "string"}}}}}};
   return s;
 }
 

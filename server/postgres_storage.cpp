@@ -33,6 +33,11 @@ constexpr const char* kJobColumns =
     "seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at, attempts, progress, "
     "summary, error, cancel_requested";
 
+// A cell: the job's columns (its request left out) and, last, its index in the study.
+constexpr const char* kCellColumns =
+    "j.seq, j.id, j.kind, j.status, NULL, j.warm_start_parameters, j.created_at, j.started_at, j.finished_at, "
+    "j.attempts, j.progress, j.summary, j.error, j.cancel_requested, c.cell_index";
+
 // SQL NULL for an empty text (libpqxx binds a null `const char*` as NULL).
 const char* nullable(const std::string& s) { return s.empty() ? nullptr : s.c_str(); }
 std::string json_text(const json& v) {
@@ -354,6 +359,92 @@ class PostgresStorage final : public Storage {
       for (const pqxx::row& row : t.exec("SELECT status, COUNT(*) FROM jobs GROUP BY status"))
         if (auto st = parse_status(text(row[0]))) counts[*st] = static_cast<long>(integer(row[1]));
       return counts;
+    });
+  }
+
+  // --- studies ----------------------------------------------------------------------------------
+  void insert_study(StudyRecord& study, std::vector<JobRecord>& cells) override {
+    with_connection([&](pqxx::connection& c) {
+      pqxx::work w(c);
+      study.seq = integer(w.exec_params("INSERT INTO studies (id, spec, cells, created_at, cancel_requested) VALUES "
+                                        "($1, $2, $3, $4, $5) RETURNING seq",
+                                        study.id, json_text(study.spec), study.cells, study.created_at,
+                                        study.cancel_requested ? 1 : 0)[0][0]);
+      for (std::size_t i = 0; i < cells.size(); ++i) {
+        JobRecord& job = cells[i];
+        job.seq = integer(w.exec_params(
+            "INSERT INTO jobs (id, kind, status, request, warm_start_parameters, created_at, attempts, cancel_requested) "
+            "VALUES ($1, $2, $3, $4, $5, $6, 0, 0) RETURNING seq",
+            job.id, to_string(job.kind), to_string(job.status), json_text(job.request),
+            nullable_json(job.warm_start_parameters), job.created_at)[0][0]);
+        w.exec_params("INSERT INTO study_cells (job_id, study_id, cell_index) VALUES ($1, $2, $3)", job.id, study.id,
+                      static_cast<int>(i));
+      }
+      w.exec_params("SELECT pg_notify($1, 'queued')", kChannel);
+      w.commit();
+      return 0;
+    });
+  }
+
+  std::optional<StudyRecord> study(const std::string& id) override {
+    return with_connection([&](pqxx::connection& c) -> std::optional<StudyRecord> {
+      pqxx::read_transaction t(c);
+      const pqxx::result r =
+          t.exec_params("SELECT seq, id, spec, cells, created_at, cancel_requested FROM studies WHERE id = $1", id);
+      if (r.empty()) return std::nullopt;
+      StudyRecord st;
+      st.seq = integer(r[0][0]);
+      st.id = text(r[0][1]);
+      st.spec = json_field(r[0][2]);
+      st.cells = static_cast<int>(integer(r[0][3]));
+      st.created_at = integer(r[0][4]);
+      st.cancel_requested = integer(r[0][5]) != 0;
+      return st;
+    });
+  }
+
+  std::vector<StudyCellJob> study_cells(const std::string& id, int first, int limit) override {
+    return with_connection([&](pqxx::connection& c) {
+      pqxx::read_transaction t(c);
+      std::vector<StudyCellJob> out;
+      for (const pqxx::row& row : t.exec_params(std::string("SELECT ") + kCellColumns +
+                                                    " FROM study_cells c JOIN jobs j ON j.id = c.job_id WHERE c.study_id = $1 "
+                                                    "AND c.cell_index >= $2 ORDER BY c.cell_index LIMIT $3",
+                                                id, first, limit))
+        out.push_back({static_cast<int>(integer(row[14])), job_from_row(row)});
+      return out;
+    });
+  }
+
+  std::vector<StudyCellJob> succeeded_study_cells(const std::string& id, const std::vector<int>& indices) override {
+    std::string list;
+    for (int i : indices) list += (list.empty() ? "" : ",") + std::to_string(i);
+    return with_connection([&](pqxx::connection& c) {
+      pqxx::read_transaction t(c);
+      std::vector<StudyCellJob> out;
+      if (list.empty()) return out;
+      for (const pqxx::row& row :
+           t.exec_params(std::string("SELECT ") + kCellColumns +
+                             " FROM study_cells c JOIN jobs j ON j.id = c.job_id WHERE c.study_id = $1 AND j.status = "
+                             "'succeeded' AND c.cell_index = ANY (string_to_array($2, ',')::INTEGER[]) ORDER BY c.cell_index",
+                         id, list))
+        out.push_back({static_cast<int>(integer(row[14])), job_from_row(row)});
+      return out;
+    });
+  }
+
+  void request_study_cancel(const std::string& id) override {
+    exec_notify("UPDATE studies SET cancel_requested = 1 WHERE id = $1", id);
+  }
+
+  bool remove_study(const std::string& id) override {
+    return with_connection([&](pqxx::connection& c) {
+      pqxx::work w(c);
+      w.exec_params("DELETE FROM jobs WHERE id IN (SELECT job_id FROM study_cells WHERE study_id = $1)", id);
+      const pqxx::result r = w.exec_params("DELETE FROM studies WHERE id = $1", id);
+      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "study:" + id);
+      w.commit();
+      return r.affected_rows() > 0;
     });
   }
 

@@ -8,6 +8,7 @@
 #include "server/http_util.hpp"
 #include "server/job_document.hpp"
 #include "server/log.hpp"
+#include "server/studies.hpp"
 
 namespace gaitsynth::server {
 
@@ -107,7 +108,9 @@ void QueueWorker::run(ClaimedJob claimed) {
       log_event(spdlog::level::warn, "storage_error", {{"id", raw->record.id}, {"what", e.what()}});
     }
   };
-  JobOutcome outcome = execute_job(job->record, options_.limits, progress, &job->cancel);
+  JobOutcome outcome = job->record.kind == JobKind::kStudyCell
+                           ? execute_study_cell(storage_, job->record, options_.limits, progress, &job->cancel)
+                           : execute_job(job->record, options_.limits, progress, &job->cancel);
   const double elapsed = seconds_since(job->started);
 
   JobRecord record = job->record;

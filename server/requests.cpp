@@ -178,6 +178,8 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
   try {
     if (sweep)
       io::reject_unknown_fields(doc, {"speeds", "robot", "coulomb_friction", "limits", "solver", "warm_start"}, "");
+    else if (kind == JobKind::kStudyCell)  // a cell of a study: where it sits in its study (server/studies.cpp)
+      io::reject_unknown_fields(doc, {"speed", "robot", "coulomb_friction", "limits", "solver", "study"}, "");
     else
       io::reject_unknown_fields(doc, {"speed", "robot", "coulomb_friction", "limits", "solver", "warm_start"}, "");
 

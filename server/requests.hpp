@@ -31,6 +31,7 @@ struct RequestLimits {
   int max_multistart = 8;            // largest solver.multistart accepted
   int max_iterations = 10000;        // largest solver.max_iterations accepted
   int max_sweep_speeds = 40;         // speeds per sweep
+  int max_study_cells = 10000;       // cells (optimizations) per study
   double min_speed = 0.01, max_speed = 3.0;  // m/s
   int max_json_depth = 16;           // nesting of objects/arrays in a body
   int max_half_steps = 20;           // trajectory, frames, plots

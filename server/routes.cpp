@@ -85,6 +85,29 @@ const std::vector<Route>& routes() {
        "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
        "default and range of every robot and limits field (gaitsynth.server_limits/1)",
        true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
+      // design studies (server/studies.cpp, docs/api.md "Studies")
+      {RouteId::kCreateStudy, "POST", "/v1/studies", R"(/v1/studies)", "createStudy",
+       "Submit a study: a base request, axes over robot or limits fields, speeds; every combination is a job of kind "
+       "study_cell. 202 with Location and the study document; 400 names every bad field",
+       true, "application/json", "Study", "StudyRequest", {202, 400, 401, 411, 413, 415}, {}},
+      {RouteId::kGetStudy, "GET", "/v1/studies/{id}", R"(/v1/studies/([^/]+))", "getStudy",
+       "A study: status, counts (queued, running, done, feasible, failed, cancelled), progress, ETA, links", true,
+       "application/json", "Study", "", {200, 304, 401, 404}, {}},
+      {RouteId::kDeleteStudy, "DELETE", "/v1/studies/{id}", R"(/v1/studies/([^/]+))", "deleteStudy",
+       "Delete a finished study, its cells and their results", true, "", "", "", {204, 401, 404, 409}, {}},
+      {RouteId::kCancelStudy, "POST", "/v1/studies/{id}/cancel", R"(/v1/studies/([^/]+)/cancel)", "cancelStudy",
+       "Cancel every cell of a study that has not finished (queued ones at once, running ones within an evaluation)", true,
+       "application/json", "Study", "", {202, 401, 404, 411, 413, 415}, {}},
+      {RouteId::kStudyCells, "GET", "/v1/studies/{id}/cells", R"(/v1/studies/([^/]+)/cells)", "getStudyCells",
+       "The cells of a study in index order, paged; format=csv: the whole table (axis values, speed, feasible, C_Γ, "
+       "step length, T_ss, T_ds, limiting constraint, elapsed)",
+       true, "application/json", "StudyCells", "", {200, 304, 400, 401, 404},
+       {{"page_size", "integer", "cells per page, 1 to 1000 (default 100)"},
+        {"page_token", "string", "next_page_token of the previous page"},
+        {"format", "string", "json (default) or csv"}}},
+      {RouteId::kStudyEvents, "GET", "/v1/studies/{id}/events", R"(/v1/studies/([^/]+)/events)", "getStudyEvents",
+       "Server-Sent Events: `progress` events (study documents) whenever a cell changes, until an `end` event", true,
+       "text/event-stream", "", "", {200, 401, 404, 429}, {}},
   };
   return table;
 }

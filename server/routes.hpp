@@ -14,6 +14,7 @@ enum class RouteId {
   kResult, kTrajectory, kAnimation, kFrame, kPlot,
   kImportRobot, kRobotUrdf, kJobUrdf,  // server/urdf_routes.cpp
   kLimits,
+  kCreateStudy, kGetStudy, kDeleteStudy, kCancelStudy, kStudyCells, kStudyEvents,  // server/study_routes.cpp
 };
 
 struct QueryParameter {

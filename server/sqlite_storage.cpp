@@ -31,6 +31,11 @@ constexpr const char* kJobColumns =
     "seq, id, kind, status, request, warm_start_parameters, created_at, started_at, finished_at, attempts, progress, "
     "summary, error, cancel_requested";
 
+// A cell: the job's columns (its request left out) and, last, its index in the study.
+constexpr const char* kCellColumns =
+    "j.seq, j.id, j.kind, j.status, NULL, j.warm_start_parameters, j.created_at, j.started_at, j.finished_at, "
+    "j.attempts, j.progress, j.summary, j.error, j.cancel_requested, c.cell_index";
+
 [[noreturn]] void fail(sqlite3* db, const std::string& what) {
   throw std::runtime_error("sqlite: " + what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
 }
@@ -81,6 +86,11 @@ class Statement {
   void run() {
     while (step()) {
     }
+  }
+  // For the next run with new bindings.
+  void reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
   }
 
   std::int64_t integer(int col) const { return sqlite3_column_int64(stmt_, col); }
@@ -488,6 +498,111 @@ class SqliteStorage final : public Storage {
     } catch (const std::exception& e) {
       return e.what();
     }
+  }
+
+  // --- studies ----------------------------------------------------------------------------------
+  void insert_study(StudyRecord& study, std::vector<JobRecord>& cells) override {
+    std::lock_guard lock(write_mutex_);
+    exec(writer_, "BEGIN IMMEDIATE");
+    try {
+      {
+        Statement s(writer_, "INSERT INTO studies (id, spec, cells, created_at, cancel_requested) VALUES (?1, ?2, ?3, ?4, ?5)");
+        s.bind(1, study.id).bind_json(2, study.spec).bind(3, study.cells).bind(4, study.created_at);
+        s.bind(5, study.cancel_requested ? 1 : 0).run();
+        study.seq = sqlite3_last_insert_rowid(writer_);
+      }
+      Statement job(writer_,
+                    "INSERT INTO jobs (id, kind, status, request, warm_start_parameters, created_at, started_at, "
+                    "finished_at, attempts, progress, summary, error, cancel_requested) "
+                    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
+      Statement link(writer_, "INSERT INTO study_cells (job_id, study_id, cell_index) VALUES (?1, ?2, ?3)");
+      for (std::size_t i = 0; i < cells.size(); ++i) {
+        JobRecord& c = cells[i];
+        job.bind(1, c.id).bind(2, std::string(to_string(c.kind))).bind(3, std::string(to_string(c.status)));
+        job.bind_json(4, c.request).bind_json(5, c.warm_start_parameters).bind(6, c.created_at);
+        bind_mutable(job, c, 7);
+        job.run();
+        job.reset();
+        c.seq = sqlite3_last_insert_rowid(writer_);
+        link.bind(1, c.id).bind(2, study.id).bind(3, static_cast<std::int64_t>(i));
+        link.run();
+        link.reset();
+      }
+      exec(writer_, "COMMIT");
+    } catch (...) {
+      sqlite3_exec(writer_, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+    signal_locked("queued");
+  }
+
+  std::optional<StudyRecord> study(const std::string& id) override {
+    Reader r(*this);
+    Statement s(r.db, "SELECT seq, id, spec, cells, created_at, cancel_requested FROM studies WHERE id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    StudyRecord st;
+    st.seq = s.integer(0);
+    st.id = s.text(1);
+    st.spec = s.json_column(2);
+    st.cells = static_cast<int>(s.integer(3));
+    st.created_at = s.integer(4);
+    st.cancel_requested = s.integer(5) != 0;
+    return st;
+  }
+
+  std::vector<StudyCellJob> study_cells(const std::string& id, int first, int limit) override {
+    Reader r(*this);
+    Statement s(r.db, (std::string("SELECT ") + kCellColumns +
+                       " FROM study_cells c JOIN jobs j ON j.id = c.job_id WHERE c.study_id = ?1 AND c.cell_index >= ?2 "
+                       "ORDER BY c.cell_index LIMIT ?3")
+                          .c_str());
+    s.bind(1, id).bind(2, static_cast<std::int64_t>(first)).bind(3, static_cast<std::int64_t>(limit));
+    std::vector<StudyCellJob> out;
+    while (s.step()) out.push_back({static_cast<int>(s.integer(14)), job_from_row(s)});
+    return out;
+  }
+
+  std::vector<StudyCellJob> succeeded_study_cells(const std::string& id, const std::vector<int>& indices) override {
+    std::vector<StudyCellJob> out;
+    if (indices.empty()) return out;
+    std::string sql = std::string("SELECT ") + kCellColumns +
+                      " FROM study_cells c JOIN jobs j ON j.id = c.job_id WHERE c.study_id = ?1 AND j.status = 'succeeded' "
+                      "AND c.cell_index IN (";
+    for (std::size_t i = 0; i < indices.size(); ++i) sql += i ? ", ?" : "?";
+    sql += ") ORDER BY c.cell_index";
+    Reader r(*this);
+    Statement s(r.db, sql.c_str());
+    s.bind(1, id);
+    for (std::size_t i = 0; i < indices.size(); ++i) s.bind(static_cast<int>(i) + 2, static_cast<std::int64_t>(indices[i]));
+    while (s.step()) out.push_back({static_cast<int>(s.integer(14)), job_from_row(s)});
+    return out;
+  }
+
+  void request_study_cancel(const std::string& id) override {
+    std::lock_guard lock(write_mutex_);
+    Statement s(writer_, "UPDATE studies SET cancel_requested = 1 WHERE id = ?1");
+    s.bind(1, id).run();
+  }
+
+  bool remove_study(const std::string& id) override {
+    std::lock_guard lock(write_mutex_);
+    exec(writer_, "BEGIN IMMEDIATE");
+    bool removed = false;
+    try {
+      {
+        Statement s(writer_, "DELETE FROM jobs WHERE id IN (SELECT job_id FROM study_cells WHERE study_id = ?1)");
+        s.bind(1, id).run();
+      }
+      Statement s(writer_, "DELETE FROM studies WHERE id = ?1");
+      s.bind(1, id).run();
+      removed = sqlite3_changes(writer_) > 0;
+      exec(writer_, "COMMIT");
+    } catch (...) {
+      sqlite3_exec(writer_, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+    return removed;
   }
 
   std::map<JobStatus, long> count_by_status() override {

@@ -49,6 +49,23 @@ struct LeaseState {
   bool cancel_requested = false;
 };
 
+// A study (server/studies.cpp): its document as submitted and how many cells it has. The cells
+// are jobs of kind study_cell, linked to the study by their index in its grid.
+struct StudyRecord {
+  std::int64_t seq = 0;
+  std::string id;
+  nlohmann::json spec;  // the study document as submitted
+  int cells = 0;
+  TimestampMs created_at = 0;
+  bool cancel_requested = false;
+};
+
+// A cell as a study reads it: its index and its job (the request column left out).
+struct StudyCellJob {
+  int index = 0;
+  JobRecord job;
+};
+
 class Storage {
  public:
   virtual ~Storage() = default;
@@ -121,6 +138,19 @@ class Storage {
   virtual long leases_expired() const = 0;
   // "sqlite" or "postgresql"
   virtual const char* backend() const = 0;
+
+  // --- studies (server/studies.cpp) ------------------------------------------------------------
+  // Stores the study, its cells (queued jobs, whose `seq` it sets) and their links in one
+  // transaction; `cells[i]` is cell i.
+  virtual void insert_study(StudyRecord& study, std::vector<JobRecord>& cells) = 0;
+  virtual std::optional<StudyRecord> study(const std::string& id) = 0;
+  // Cells with index in [first, first + limit), in index order, without their request.
+  virtual std::vector<StudyCellJob> study_cells(const std::string& id, int first, int limit) = 0;
+  // The cells of these indices that succeeded (with their summaries), in index order.
+  virtual std::vector<StudyCellJob> succeeded_study_cells(const std::string& id, const std::vector<int>& indices) = 0;
+  virtual void request_study_cancel(const std::string& id) = 0;
+  // Removes the study, its cells and their results; false when there was no such study.
+  virtual bool remove_study(const std::string& id) = 0;
 };
 
 // Opens (creating if needed) `<data_dir>/gaitsynth.db`. Throws std::runtime_error with the reason
@@ -140,6 +170,6 @@ std::unique_ptr<Storage> open_storage(const std::string& store_url, const std::s
 std::string random_token();
 
 // The schema version this build writes (the last migration of server/migrations.cpp).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 }  // namespace gaitsynth::server

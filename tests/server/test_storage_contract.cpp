@@ -133,7 +133,7 @@ TEST_P(StorageContract, AVersionOneDatabaseIsMigratedWithItsJobsAndResults) {
             "NOT NULL DEFAULT now()); INSERT INTO gaitsynth_schema (version, what) VALUES (1, 'v1');" + insert);
   else
     raw_sql(std::string(v1.sqlite) + "PRAGMA user_version = 1;" + insert);
-  EXPECT_EQ(store().schema_version(), 2);
+  EXPECT_EQ(store().schema_version(), kSchemaVersion);
   const auto job = store().job("0123456789abcdef0123456789abcdef");
   ASSERT_TRUE(job);
   EXPECT_EQ(job->status, JobStatus::kSucceeded);
