@@ -160,7 +160,9 @@ void apply_field_path(json& documents, const std::string& path, double value, co
     }
   }
   if (!node->is_number())
-    throw DocumentError(where, path + " is not a numeric field (it holds " + std::string(node->is_array() ? "an array; name one entry, e.g. " + path + "[0][1]" : std::string("a ") + node->type_name()) + ")");
+    throw DocumentError(where, path + " is not a numeric field (it holds " + std::string(node->is_array()    ? "an array; name one entry, e.g. " + path + "[0][1]"
+                        : node->is_object() ? "an object; name one of its fields"
+                                            : std::string("a ") + node->type_name()) + ")");
   *node = value;
 }
 
@@ -412,11 +414,8 @@ std::string study_cells_csv(const std::vector<std::string>& fields, const std::v
   for (const std::string& f : fields) out << "," << f;
   out << ",speed,status,feasible,criterion,step_length,single_support_duration,double_support_duration,"
          "limiting_constraint,elapsed_s\n";
-  const auto num = [](double v) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.17g", v);
-    return std::string(text);
-  };
+  // the shortest text that reads back as the same double
+  const auto num = [](double v) { return json(v).dump(); };
   for (const StudyCellRow& r : rows) {
     out << r.index;
     for (double v : r.values) out << "," << number_text(v);

@@ -107,6 +107,15 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
   wait_for(c, sweep, {"succeeded", "failed"});
   const bool images = parse(c.Get("/healthz"))["images"].get<bool>();
   const std::string long_id = submit(c, long_job())["id"];
+  // a study of one quick cell, finished before its routes are asked
+  const json study_body = {{"axes", json::array()}, {"speeds", {0.3}}, {"base", {{"solver", {{"time_limit_s", 0.1}}}}}};
+  const std::string study = submit(c, study_body, "/v1/studies")["id"];
+  for (int i = 0; i < 400 && parse(c.Get(("/v1/studies/" + study).c_str()))["status"] != "succeeded"; ++i)
+    std::this_thread::sleep_for(50ms);
+  const auto is_study_route = [](RouteId id) {
+    return id == RouteId::kGetStudy || id == RouteId::kDeleteStudy || id == RouteId::kCancelStudy ||
+           id == RouteId::kStudyCells || id == RouteId::kStudyEvents;
+  };
 
   // the concrete request of each route (the path template filled in)
   const auto fill = [&](const Route& r) {
@@ -115,7 +124,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
       const auto at = p.find(from);
       if (at != std::string::npos) p.replace(at, from.size(), to);
     };
-    replace("{id}", r.id == RouteId::kCancelJob || r.id == RouteId::kDeleteJob ? long_id : job);
+    replace("{id}", is_study_route(r.id) ? study : r.id == RouteId::kCancelJob || r.id == RouteId::kDeleteJob ? long_id : job);
     replace("{k}", "0");
     replace("{name}", "alpha");
     if (r.id == RouteId::kFrame || r.id == RouteId::kPlot || r.id == RouteId::kAnimation) p += "?width=64&height=48&half_steps=1";
@@ -139,14 +148,15 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
   for (const Route& r : routes()) {
     SCOPED_TRACE(r.path);
     const std::string path = fill(r);
-    if (r.id == RouteId::kDeleteJob) continue;  // last, below
+    if (r.id == RouteId::kDeleteJob || r.id == RouteId::kDeleteStudy) continue;  // last, below
     if (!images && (r.id == RouteId::kFrame || r.id == RouteId::kPlot || r.id == RouteId::kAnimation)) {
       check(r, c.Get(path.c_str()));  // 501 is documented
       continue;
     }
     if (r.id == RouteId::kCreateJob) check(r, post_json(c, path, quick_job()));
     else if (r.id == RouteId::kCreateSweep) check(r, post_json(c, path, {{"speeds", {0.3}}, {"solver", {{"time_limit_s", 0.1}}}}));
-    else if (r.id == RouteId::kCancelJob) check(r, c.Post(path.c_str()));
+    else if (r.id == RouteId::kCancelJob || r.id == RouteId::kCancelStudy) check(r, c.Post(path.c_str()));
+    else if (r.id == RouteId::kCreateStudy) check(r, post_json(c, path, study_body));
     else if (r.id == RouteId::kImportRobot) check(r, c.Post(path.c_str(), io::export_urdf(rabbit(), default_limits()), "application/xml"));
     else if (r.id == RouteId::kEvents) {
       httplib::Client sc = server_->client();
@@ -157,7 +167,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
   }
   wait_for(c, long_id, {"cancelled", "succeeded", "failed"}, 10s);
   for (const Route& r : routes())
-    if (r.id == RouteId::kDeleteJob) check(r, c.Delete(fill(r).c_str()));
+    if (r.id == RouteId::kDeleteJob || r.id == RouteId::kDeleteStudy) check(r, c.Delete(fill(r).c_str()));
   EXPECT_EQ(exercised.size(), routes().size());
 }
 

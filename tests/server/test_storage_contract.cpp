@@ -383,3 +383,80 @@ TEST_P(PostgresOnly, EveryThreadReconnectsAfterTheServerDroppedItsConnections) {
 
 }  // namespace
 }  // namespace gaitsynth::server::test
+
+namespace gaitsynth::server::test {
+namespace {
+
+TEST_P(StorageContract, AStudyIsStoredWithItsCellsLinkedAndGoesWithThem) {
+  StudyRecord study;
+  study.id = random_token();
+  study.spec = {{"axes", json::array()}, {"speeds", {0.2, 0.3, 0.4}}};
+  study.cells = 3;
+  study.created_at = 1700000000000;
+  std::vector<JobRecord> cells;
+  for (int i = 0; i < 3; ++i) {
+    JobRecord c = queued_job(100 + i);
+    c.kind = JobKind::kStudyCell;
+    c.request["study"] = {{"id", study.id}, {"index", i}};
+    cells.push_back(c);
+  }
+  JobRecord other = queued_job(1);
+  store().insert(other);
+  store().insert_study(study, cells);
+  EXPECT_GT(study.seq, 0);
+  EXPECT_GT(cells[0].seq, other.seq);
+  EXPECT_LT(cells[0].seq, cells[2].seq);
+
+  const auto read = store().study(study.id);
+  ASSERT_TRUE(read);
+  EXPECT_EQ(read->cells, 3);
+  EXPECT_EQ(read->spec, study.spec);
+  EXPECT_EQ(read->created_at, study.created_at);
+  EXPECT_FALSE(read->cancel_requested);
+  EXPECT_FALSE(store().study(random_token()));
+  EXPECT_EQ(store().job(cells[1].id)->kind, JobKind::kStudyCell);
+  EXPECT_EQ(store().job(cells[1].id)->request["study"]["index"], 1);
+
+  // pages in index order, without the requests
+  const std::vector<StudyCellJob> first = store().study_cells(study.id, 0, 2);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0].index, 0);
+  EXPECT_EQ(first[1].job.id, cells[1].id);
+  EXPECT_TRUE(first[0].job.request.is_null());
+  const std::vector<StudyCellJob> rest = store().study_cells(study.id, 2, 2);
+  ASSERT_EQ(rest.size(), 1u);
+  EXPECT_EQ(rest[0].index, 2);
+
+  // the queue hands the cells out after the older job; a finished one is a warm-start source
+  EXPECT_EQ(store().claim("w", 30)->record.id, other.id);
+  const auto claimed = store().claim("w", 30);
+  ASSERT_TRUE(claimed);
+  EXPECT_EQ(claimed->record.id, cells[0].id);
+  EXPECT_TRUE(store().succeeded_study_cells(study.id, {0, 1}).empty());
+  JobRecord done = claimed->record;
+  done.status = JobStatus::kSucceeded;
+  done.finished_at = now_ms();
+  done.summary = {{"feasible", true}};
+  const std::string document = R"({"parameters":{}})";
+  ASSERT_TRUE(store().complete(done, claimed->lease_token, &document));
+  const std::vector<StudyCellJob> succeeded = store().succeeded_study_cells(study.id, {2, 0, 1});
+  ASSERT_EQ(succeeded.size(), 1u);
+  EXPECT_EQ(succeeded[0].index, 0);
+  EXPECT_EQ(succeeded[0].job.summary["feasible"], true);
+  EXPECT_TRUE(store().succeeded_study_cells(study.id, {}).empty());
+
+  store().request_study_cancel(study.id);
+  EXPECT_TRUE(store().study(study.id)->cancel_requested);
+
+  // deleting the study takes its cells and their results, and nothing else
+  EXPECT_TRUE(store().remove_study(study.id));
+  EXPECT_FALSE(store().study(study.id));
+  for (const JobRecord& c : cells) EXPECT_FALSE(store().job(c.id));
+  EXPECT_FALSE(store().result(cells[0].id));
+  EXPECT_TRUE(store().study_cells(study.id, 0, 10).empty());
+  EXPECT_TRUE(store().job(other.id));
+  EXPECT_FALSE(store().remove_study(study.id));
+}
+
+}  // namespace
+}  // namespace gaitsynth::server::test
