@@ -60,6 +60,8 @@ class Artifacts {
   std::shared_ptr<const CachedBody> animation(const JobRecord& job, const ImageQuery& query);
   std::shared_ptr<const CachedBody> frame(const JobRecord& job, int index, const ImageQuery& query);
   std::shared_ptr<const CachedBody> plot(const JobRecord& job, const std::string& name, const ImageQuery& query);
+  // Runs a drawing on the render threads (the study plots, server/study_routes.cpp).
+  std::string draw(std::function<std::string()> task) { return renders_.run(std::move(task)); }
 
  private:
   Storage& storage_;

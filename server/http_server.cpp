@@ -45,7 +45,7 @@ struct HttpServer::Impl {
        ArtifactCache& cache)
       : config(config), jobs(jobs), artifacts(artifacts), metrics(metrics), storage(storage), cache(cache),
         server(config, metrics), static_files(config.web_dir), event_streams(config, jobs, metrics),
-        study_routes(storage, jobs, config, metrics, cache) {
+        study_routes(storage, jobs, config, metrics, cache, artifacts) {
     openapi = json_body(openapi_document(config));
     robot = json_body(io::robot_to_json(rabbit()));
     limits_doc = json_body(limits_document(config.limits));
@@ -348,7 +348,8 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
     case RouteId::kDeleteStudy:
     case RouteId::kCancelStudy:
     case RouteId::kStudyCells:
-    case RouteId::kStudyEvents: return study_routes.handle(route, req, res);
+    case RouteId::kStudyEvents:
+    case RouteId::kStudyPlot: return study_routes.handle(route, req, res);
     default: break;
   }
 

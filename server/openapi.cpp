@@ -240,7 +240,9 @@ json path_parameters(const std::string& path) {
                       {"schema", {{"type", "integer"}, {"minimum", 0}}}});
   if (path.find("{name}") != std::string::npos)
     params.push_back({{"name", "name"}, {"in", "path"}, {"required", true},
-                      {"schema", {{"type", "string"}, {"enum", {"torque-velocity", "normal-forces", "joints", "alpha", "torque-time", "criterion-speed"}}}}});
+                      {"schema", {{"type", "string"}, {"enum", path.rfind("/v1/studies", 0) == 0
+                                                                   ? json::array({"heatmap", "curves", "frontier"})
+                                                                   : json::array({"torque-velocity", "normal-forces", "joints", "alpha", "torque-time", "criterion-speed"})}}}});
   return params;
 }
 

@@ -108,6 +108,18 @@ const std::vector<Route>& routes() {
       {RouteId::kStudyEvents, "GET", "/v1/studies/{id}/events", R"(/v1/studies/([^/]+)/events)", "getStudyEvents",
        "Server-Sent Events: `progress` events (study documents) whenever a cell changes, until an `end` event", true,
        "text/event-stream", "", "", {200, 401, 404, 429}, {}},
+      {RouteId::kStudyPlot, "GET", "/v1/studies/{id}/plots/{name}.png", R"(/v1/studies/([^/]+)/plots/([^/]+)\.png)",
+       "getStudyPlot",
+       "A plot of a study as it stands: heatmap (C_Γ over two axes at one speed, infeasible cells in the colour of "
+       "their limiting constraint and crossed), curves (C_Γ against speed, one curve per value of an axis), frontier "
+       "(the highest feasible speed against an axis); the other axes at their first value",
+       true, "image/png", "", "", {200, 400, 401, 404, 501},
+       {{"x", "string", "heatmap: the field of the horizontal axis (default the study's first axis)"},
+        {"y", "string", "heatmap: the field of the vertical axis (default the second axis)"},
+        {"speed", "number", "heatmap: the speed, one of the study's (default the first)"},
+        {"axis", "string", "curves and frontier: the field of the axis (default the first)"},
+        {"width", "integer", "image width, px (32 to --max-image-size; default 640)"},
+        {"height", "integer", "image height, px (32 to --max-image-size; default 480)"}}},
   };
   return table;
 }

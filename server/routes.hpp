@@ -14,7 +14,7 @@ enum class RouteId {
   kResult, kTrajectory, kAnimation, kFrame, kPlot,
   kImportRobot, kRobotUrdf, kJobUrdf,  // server/urdf_routes.cpp
   kLimits,
-  kCreateStudy, kGetStudy, kDeleteStudy, kCancelStudy, kStudyCells, kStudyEvents,  // server/study_routes.cpp
+  kCreateStudy, kGetStudy, kDeleteStudy, kCancelStudy, kStudyCells, kStudyEvents, kStudyPlot,  // server/study_routes.cpp
 };
 
 struct QueryParameter {

@@ -1,7 +1,14 @@
 #include "server/study_routes.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <memory>
+
+#ifdef GAITSYNTH_HAS_RENDER
+#include "render/study_plots.hpp"
+#endif
 
 #include "server/http_reply.hpp"
 #include "server/http_transport.hpp"
@@ -96,8 +103,67 @@ void StudyRoutes::handle(const Route& route, const httplib::Request& req, httpli
       studies_.require(id);
       return open_events(id, res);
     }
+    case RouteId::kStudyPlot: return plot(require_study_id(req), req.matches[2].str(), req, res);
     default: throw ApiError(500, "internal_error", "unhandled route");
   }
+}
+
+void StudyRoutes::plot(const std::string& id, const std::string& name, const httplib::Request& req, httplib::Response& res) {
+#ifdef GAITSYNTH_HAS_RENDER
+  const std::vector<std::string>& names = render::study_plot_names();
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    throw not_found("there is no study plot " + quoted_excerpt(name) + "; the plots are heatmap, curves, frontier");
+  render::StudyPlotQuery q;
+  render::RenderOptions options;
+  std::string previous;
+  for (const auto& [key, value] : req.params) {
+    if (key == previous) throw ApiError(400, "invalid_parameter", key + ": given more than once", key);
+    previous = key;
+    const auto integer = [&](int max) {
+      const bool digits = !value.empty() && value.size() <= 5 && value.find_first_not_of("0123456789") == std::string::npos;
+      const int v = digits ? std::stoi(value) : -1;
+      if (v < 32 || v > max)
+        throw ApiError(400, "invalid_parameter", key + ": must be an integer from 32 to " + std::to_string(max) + ", got " +
+                                                     quoted_excerpt(value), key);
+      return v;
+    };
+    if (key == "x") q.x = value;
+    else if (key == "y") q.y = value;
+    else if (key == "axis") q.axis = value;
+    else if (key == "width") options.width = integer(config_.limits.max_image_size);
+    else if (key == "height") options.height = integer(config_.limits.max_image_size);
+    else if (key == "speed") {
+      char* end = nullptr;
+      const double v = std::strtod(value.c_str(), &end);
+      if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v))
+        throw ApiError(400, "invalid_parameter", "speed: must be a number, got " + quoted_excerpt(value), "speed");
+      q.speed = v;
+    } else {
+      throw ApiError(400, "unknown_parameter", quoted_excerpt(key) + ": unknown query parameter", key);
+    }
+  }
+  // the cells as the plot sees them: the document of GET .../cells, every cell
+  const StudyRecord study = studies_.require(id);
+  int next = -1;
+  json doc = studies_.cells_page(id, 0, std::max(1, study.cells), next);
+  doc["axes"] = study.spec["axes"];
+  doc["speeds"] = study.spec["speeds"];
+  try {
+    render::study_chart(name, doc, q);  // bad axes and speeds are the client's: 400 before any drawing
+  } catch (const render::FieldError& e) {
+    throw ApiError(400, "invalid_parameter", e.what(), e.field());
+  }
+  const std::string png = artifacts_.draw([&] {
+    const std::vector<std::uint8_t> bytes = render::render_study_plot_png(name, doc, q, options);
+    return std::string(bytes.begin(), bytes.end());
+  });
+  res.set_header("Cache-Control", "no-cache");
+  res.set_content(png, "image/png");
+#else
+  (void)id, (void)name, (void)req;
+  throw ApiError(501, "no_images", "this server was built without the render layer");
+  (void)res;
+#endif
 }
 
 void StudyRoutes::open_events(const std::string& id, httplib::Response& res) {

@@ -5,6 +5,7 @@
 
 #include <atomic>
 
+#include "server/artifacts.hpp"
 #include "server/config.hpp"
 #include "server/metrics.hpp"
 #include "server/routes.hpp"
@@ -20,8 +21,9 @@ namespace gaitsynth::server {
 
 class StudyRoutes {
  public:
-  StudyRoutes(Storage& storage, JobManager& jobs, const ServerConfig& config, Metrics& metrics, ArtifactCache& cache)
-      : studies_(storage, jobs, config, cache), storage_(storage), config_(config), metrics_(metrics) {}
+  StudyRoutes(Storage& storage, JobManager& jobs, const ServerConfig& config, Metrics& metrics, ArtifactCache& cache,
+              Artifacts& artifacts)
+      : studies_(storage, jobs, config, cache), storage_(storage), config_(config), metrics_(metrics), artifacts_(artifacts) {}
 
   // Answers one of the study routes. Throws ApiError / JobError like every handler.
   void handle(const Route& route, const httplib::Request& req, httplib::Response& res);
@@ -32,11 +34,13 @@ class StudyRoutes {
 
  private:
   void open_events(const std::string& id, httplib::Response& res);
+  void plot(const std::string& id, const std::string& name, const httplib::Request& req, httplib::Response& res);
 
   Studies studies_;
   Storage& storage_;
   const ServerConfig& config_;
   Metrics& metrics_;
+  Artifacts& artifacts_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> streams_{0};
 };

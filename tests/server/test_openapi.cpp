@@ -108,13 +108,14 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
   const bool images = parse(c.Get("/healthz"))["images"].get<bool>();
   const std::string long_id = submit(c, long_job())["id"];
   // a study of one quick cell, finished before its routes are asked
-  const json study_body = {{"axes", json::array()}, {"speeds", {0.3}}, {"base", {{"solver", {{"time_limit_s", 0.1}}}}}};
+  const json study_body = {{"axes", {{{"field", "robot.gravity"}, {"values", {9.81}}}}}, {"speeds", {0.3}},
+                           {"base", {{"solver", {{"time_limit_s", 0.1}}}}}};
   const std::string study = submit(c, study_body, "/v1/studies")["id"];
   for (int i = 0; i < 400 && parse(c.Get(("/v1/studies/" + study).c_str()))["status"] != "succeeded"; ++i)
     std::this_thread::sleep_for(50ms);
   const auto is_study_route = [](RouteId id) {
     return id == RouteId::kGetStudy || id == RouteId::kDeleteStudy || id == RouteId::kCancelStudy ||
-           id == RouteId::kStudyCells || id == RouteId::kStudyEvents;
+           id == RouteId::kStudyCells || id == RouteId::kStudyEvents || id == RouteId::kStudyPlot;
   };
 
   // the concrete request of each route (the path template filled in)
@@ -126,7 +127,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
     };
     replace("{id}", is_study_route(r.id) ? study : r.id == RouteId::kCancelJob || r.id == RouteId::kDeleteJob ? long_id : job);
     replace("{k}", "0");
-    replace("{name}", "alpha");
+    replace("{name}", r.id == RouteId::kStudyPlot ? "frontier" : "alpha");
     if (r.id == RouteId::kFrame || r.id == RouteId::kPlot || r.id == RouteId::kAnimation) p += "?width=64&height=48&half_steps=1";
     return p;
   };
@@ -149,7 +150,7 @@ TEST_F(OpenApi, TheRunningServerAnswersEveryRouteAsDocumented) {
     SCOPED_TRACE(r.path);
     const std::string path = fill(r);
     if (r.id == RouteId::kDeleteJob || r.id == RouteId::kDeleteStudy) continue;  // last, below
-    if (!images && (r.id == RouteId::kFrame || r.id == RouteId::kPlot || r.id == RouteId::kAnimation)) {
+    if (!images && (r.id == RouteId::kFrame || r.id == RouteId::kPlot || r.id == RouteId::kAnimation || r.id == RouteId::kStudyPlot)) {
       check(r, c.Get(path.c_str()));  // 501 is documented
       continue;
     }

@@ -118,6 +118,21 @@ TEST(ServerStudies, AStudyRunsEveryCellAsAJobAndReportsThemAsATable) {
   }
   EXPECT_EQ(rows, 6);
 
+  // plots: curves and frontier over the one axis; a heatmap needs two
+  if (parse(c.Get("/healthz"))["images"].get<bool>()) {
+    for (const char* name : {"curves", "frontier"}) {
+      res = c.Get(("/v1/studies/" + id + "/plots/" + name + ".png?width=320&height=240").c_str());
+      ASSERT_TRUE(res);
+      EXPECT_EQ(res->status, 200) << res->body;
+      EXPECT_EQ(res->get_header_value("Content-Type"), "image/png");
+      EXPECT_EQ(res->body.substr(1, 3), "PNG");
+    }
+    expect_problem(c.Get(("/v1/studies/" + id + "/plots/heatmap.png").c_str()), 400, "y");
+    expect_problem(c.Get(("/v1/studies/" + id + "/plots/curves.png?axis=robot.gravity").c_str()), 400, "axis");
+    expect_problem(c.Get(("/v1/studies/" + id + "/plots/pie.png").c_str()), 404);
+    expect_problem(c.Get(("/v1/studies/" + id + "/plots/curves.png?width=10").c_str()), 400, "width");
+  }
+
   // the event stream of a finished study: its end at once
   res = server.client().Get(("/v1/studies/" + id + "/events").c_str());
   ASSERT_TRUE(res);
