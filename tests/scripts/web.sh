@@ -60,6 +60,9 @@ rm -rf "$artifacts"
 status=0
 GAITSYNTH_BINARY="$bin" GAITSYNTH_SOURCE="$src" GAITSYNTH_WORK="$work" GAITSYNTH_ARTIFACTS="$artifacts" \
   CHROMIUM="$chromium" timeout --kill-after=10 300 node "$src/tests/web/e2e.mjs" || status=$?
+# the Study panel (tests/web/study.mjs), on a server of its own
+GAITSYNTH_BINARY="$bin" GAITSYNTH_SOURCE="$src" GAITSYNTH_WORK="$work" GAITSYNTH_ARTIFACTS="$artifacts" \
+  CHROMIUM="$chromium" timeout --kill-after=10 200 node "$src/tests/web/study.mjs" || status=$?
 if ((status != 0)); then
   echo "web.sh: FAILED (exit $status); artefacts in $artifacts" >&2
   exit 1

@@ -13,6 +13,7 @@ import { ComparePanel } from './compare.js';
 import { SweepPanel } from './sweep.js';
 import { HistoryPanel } from './history.js';
 import { Walker } from './walker.js';
+import { StudyPanel } from './study.js';
 
 const $ = (id) => document.getElementById(id);
 const reducedMotion = window.matchMedia && window.matchMedia('(prefers-reduced-motion: reduce)').matches;
@@ -38,6 +39,9 @@ const history = new HistoryPanel(store, {
   isCurrent: (id) => id === progress.focused || (gait.shown && id === gait.shown.id),
   onDeleted: (id) => { if (gait.shown && gait.shown.id === id) { gait.clear(); setHash(null); } },
 });
+
+const study = new StudyPanel(form, { open: (id) => openJob(id) });
+window.gaitsynthStudy = study;  // for the browser test (tests/web/study.mjs)
 
 let lastSubmitted = null;  // id of the newest single-speed job submitted from this page
 let liveJob = null;        // newest job started by the speed slider
@@ -271,6 +275,7 @@ async function loadLimits() {
   try {
     const doc = await api.limits();
     form.setServerLimits(doc);
+    study.setFields(doc);
     if (doc.sweep_speeds && doc.sweep_speeds.max) sweep.maxSpeeds = doc.sweep_speeds.max;
     if (doc.images && doc.images.size && doc.images.size.max) gait.maxImage = doc.images.size.max;
     sweep.updateCount();
