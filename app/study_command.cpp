@@ -1,5 +1,5 @@
 // `gaitsynth study --spec S.json --out cells.csv [--threads N] [--results DIR]`: a design study
-// (docs/api.md, "Studies") run in this process on threads, each cell warm-started from a finished
+// (docs/studies.md) run in this process on threads, each cell warm-started from a finished
 // neighbour as the server's workers do; a progress bar on a terminal.
 // `gaitsynth study --replay R.json [--out R2.json]`: the optimization a stored result records
 // (its robot, limits, friction, solver, speed and, for a study cell, its warm start) run again.
@@ -190,7 +190,7 @@ int run_study(const StudyArgs& a) {
 void register_study_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<StudyArgs>();
   CLI::App* cmd = app.add_subcommand("study", "a design study (robot variants x speeds) in this process, or --replay one cell");
-  CLI::Option* spec = cmd->add_option("--spec", a->spec, "study document (docs/api.md, Studies)");
+  CLI::Option* spec = cmd->add_option("--spec", a->spec, "study document (docs/studies.md §1)");
   CLI::Option* replay_opt = cmd->add_option("--replay", a->replay, "re-run the optimization a result document records");
   cmd->add_option("--out", a->out, "cells CSV (with --spec; default standard output) or result document (with --replay)");
   cmd->add_option("--threads", a->threads, "optimizations at once (default: one per core)")->check(CLI::Range(1, 256));

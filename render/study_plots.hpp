@@ -1,4 +1,4 @@
-// Plots of a design study (docs/api.md, "Studies"), drawn from its cells document only:
+// Plots of a design study (docs/studies.md), drawn from its cells document only:
 //   heatmap  — C_Γ over two axes at one speed; infeasible cells filled in the colour of their
 //              limiting constraint and crossed, cells without a result grey;
 //   curves   — C_Γ against speed, one curve per value of one axis (the other axes at their first

@@ -191,7 +191,7 @@ json schemas(const ServerConfig& config) {
                      {"description", "gaitsynth.trajectory/1, docs/api.md §1"},
                      {"required", {"schema", "samples"}},
                      {"properties", {{"schema", {{"const", io::kTrajectorySchema}}}, {"samples", {{"type", "array"}}}}}};
-  // design studies (docs/api.md, "Studies")
+  // design studies (docs/studies.md)
   const json values = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 1}};
   const json range = {{"type", "object"},
                       {"required", {"from", "to", "steps"}},

@@ -85,7 +85,7 @@ const std::vector<Route>& routes() {
        "What this server accepts: speed range, solver caps, image and trajectory limits, and the unit, "
        "default and range of every robot and limits field (gaitsynth.server_limits/1)",
        true, "application/json", "ServerLimits", "", {200, 304, 401}, {}},
-      // design studies (server/studies.cpp, docs/api.md "Studies")
+      // design studies (server/studies.cpp, docs/studies.md)
       {RouteId::kCreateStudy, "POST", "/v1/studies", R"(/v1/studies)", "createStudy",
        "Submit a study: a base request, axes over robot or limits fields, speeds; every combination is a job of kind "
        "study_cell. 202 with Location and the study document; 400 names every bad field",

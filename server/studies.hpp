@@ -1,4 +1,4 @@
-// Design studies (docs/api.md, "Studies"): a grid of robot variants × speeds, each cell a job of
+// Design studies (docs/studies.md): a grid of robot variants × speeds, each cell a job of
 // kind study_cell in the same queue and storage as every job, so that the cells of one study
 // spread over every worker of every machine sharing the store. A cell is warm-started from a
 // finished neighbour when one exists (same variant at the nearest speed, or the nearest value of

@@ -1,4 +1,4 @@
-// Design studies (docs/api.md, "Studies"): a base request, axes that vary one numeric field of the
+// Design studies (docs/studies.md): a base request, axes that vary one numeric field of the
 // robot or limits documents each, and speeds; every combination (a cell) is one optimization.
 // This file reads and checks the study document, makes the grid, applies a field path to the
 // documents, and writes the cells table (CSV). The server and the command line share it.
@@ -119,7 +119,7 @@ struct StudyCellRow {
 
 inline constexpr const char* kStudyCsvComment =
     "# gaitsynth.study_cells/1 csv; SI units: speed m/s; criterion N^2 m s; step_length m; durations s; "
-    "elapsed_s s (solver wall time); axis columns in the unit of their field (docs/api.md, Studies)";
+    "elapsed_s s (solver wall time); axis columns in the unit of their field (docs/studies.md §3)";
 // The comment line, the header (index, each axis field, speed, status, feasible, criterion,
 // step_length, single_support_duration, double_support_duration, limiting_constraint, elapsed_s),
 // one row per cell; empty fields where a cell has no result.
