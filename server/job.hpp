@@ -14,7 +14,7 @@
 namespace gaitsynth::server {
 
 enum class JobStatus { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
-enum class JobKind { kOptimize, kSweep, kSimulation };
+enum class JobKind { kOptimize, kSweep, kSimulation, kStudyCell };
 
 inline constexpr std::array<JobStatus, 5> kAllStatuses = {JobStatus::kQueued, JobStatus::kRunning,
                                                           JobStatus::kSucceeded, JobStatus::kFailed,
@@ -32,8 +32,13 @@ constexpr const char* to_string(JobStatus s) {
 }
 
 constexpr const char* to_string(JobKind k) {
-  if (k == JobKind::kSimulation) return "simulation";  // a closed-loop run of another job's gait
-  return k == JobKind::kSweep ? "sweep" : "optimize";
+  switch (k) {
+    case JobKind::kSweep: return "sweep";
+    case JobKind::kSimulation: return "simulation";  // a closed-loop run of another job's gait
+    case JobKind::kStudyCell: return "study_cell";    // one combination of a study
+    case JobKind::kOptimize: break;
+  }
+  return "optimize";
 }
 
 inline std::optional<JobStatus> parse_status(std::string_view s) {
@@ -46,6 +51,7 @@ inline std::optional<JobKind> parse_kind(std::string_view s) {
   if (s == "optimize") return JobKind::kOptimize;
   if (s == "sweep") return JobKind::kSweep;
   if (s == "simulation") return JobKind::kSimulation;
+  if (s == "study_cell") return JobKind::kStudyCell;
   return std::nullopt;
 }
 

@@ -9,6 +9,7 @@
 #include "server/job_document.hpp"
 #include "server/log.hpp"
 #include "server/simulation_jobs.hpp"
+#include "server/studies.hpp"
 
 namespace gaitsynth::server {
 
@@ -118,9 +119,12 @@ void QueueWorker::run(ClaimedJob claimed) {
       log_event(spdlog::level::warn, "storage_error", {{"id", raw->record.id}, {"what", e.what()}});
     }
   };
-  JobOutcome outcome = job->record.kind == JobKind::kSimulation
-                           ? execute_simulation(job->record, storage_, options_.limits, simulation_progress, &job->cancel)
-                           : execute_job(job->record, options_.limits, progress, &job->cancel);
+  JobOutcome outcome =
+      job->record.kind == JobKind::kSimulation
+          ? execute_simulation(job->record, storage_, options_.limits, simulation_progress, &job->cancel)
+      : job->record.kind == JobKind::kStudyCell
+          ? execute_study_cell(storage_, job->record, options_.limits, progress, &job->cancel)
+          : execute_job(job->record, options_.limits, progress, &job->cancel);
   const double elapsed = seconds_since(job->started);
 
   JobRecord record = job->record;

@@ -106,6 +106,41 @@ const std::vector<Route>& routes() {
        "getJobVirtualConstraints",
        "The gait's joint references as functions of the phase variable (gaitsynth.virtual_constraints/1)", true,
        "application/json", "VirtualConstraints", "", {200, 304, 401, 404, 409}, {}},
+      // design studies (server/studies.cpp, docs/studies.md)
+      {RouteId::kCreateStudy, "POST", "/v1/studies", R"(/v1/studies)", "createStudy",
+       "Submit a study: a base request, axes over robot or limits fields, speeds; every combination is a job of kind "
+       "study_cell. 202 with Location and the study document; 400 names every bad field",
+       true, "application/json", "Study", "StudyRequest", {202, 400, 401, 411, 413, 415}, {}},
+      {RouteId::kGetStudy, "GET", "/v1/studies/{id}", R"(/v1/studies/([^/]+))", "getStudy",
+       "A study: status, counts (queued, running, done, feasible, failed, cancelled), progress, ETA, links", true,
+       "application/json", "Study", "", {200, 304, 401, 404}, {}},
+      {RouteId::kDeleteStudy, "DELETE", "/v1/studies/{id}", R"(/v1/studies/([^/]+))", "deleteStudy",
+       "Delete a finished study, its cells and their results", true, "", "", "", {204, 401, 404, 409}, {}},
+      {RouteId::kCancelStudy, "POST", "/v1/studies/{id}/cancel", R"(/v1/studies/([^/]+)/cancel)", "cancelStudy",
+       "Cancel every cell of a study that has not finished (queued ones at once, running ones within an evaluation)", true,
+       "application/json", "Study", "", {202, 401, 404, 411, 413, 415}, {}},
+      {RouteId::kStudyCells, "GET", "/v1/studies/{id}/cells", R"(/v1/studies/([^/]+)/cells)", "getStudyCells",
+       "The cells of a study in index order, paged; format=csv: the whole table (axis values, speed, feasible, C_Γ, "
+       "step length, T_ss, T_ds, limiting constraint, elapsed)",
+       true, "application/json", "StudyCells", "", {200, 304, 400, 401, 404},
+       {{"page_size", "integer", "cells per page, 1 to 1000 (default 100)"},
+        {"page_token", "string", "next_page_token of the previous page"},
+        {"format", "string", "json (default) or csv"}}},
+      {RouteId::kStudyEvents, "GET", "/v1/studies/{id}/events", R"(/v1/studies/([^/]+)/events)", "getStudyEvents",
+       "Server-Sent Events: `progress` events (study documents) whenever a cell changes, until an `end` event", true,
+       "text/event-stream", "", "", {200, 401, 404, 429}, {}},
+      {RouteId::kStudyPlot, "GET", "/v1/studies/{id}/plots/{name}.png", R"(/v1/studies/([^/]+)/plots/([^/]+)\.png)",
+       "getStudyPlot",
+       "A plot of a study as it stands: heatmap (C_Γ over two axes at one speed, infeasible cells in the colour of "
+       "their limiting constraint and crossed), curves (C_Γ against speed, one curve per value of an axis), frontier "
+       "(the highest feasible speed against an axis); the other axes at their first value",
+       true, "image/png", "", "", {200, 400, 401, 404, 501},
+       {{"x", "string", "heatmap: the field of the horizontal axis (default the study's first axis)"},
+        {"y", "string", "heatmap: the field of the vertical axis (default the second axis)"},
+        {"speed", "number", "heatmap: the speed, one of the study's (default the first)"},
+        {"axis", "string", "curves and frontier: the field of the axis (default the first)"},
+        {"width", "integer", "image width, px (32 to --max-image-size; default 640)"},
+        {"height", "integer", "image height, px (32 to --max-image-size; default 480)"}}},
   };
   return table;
 }

@@ -15,6 +15,7 @@ enum class RouteId {
   kImportRobot, kRobotUrdf, kJobUrdf,  // server/urdf_routes.cpp
   kLimits,
   kCreateSimulation, kJobModelXml, kRobotModelXml, kVirtualConstraints,  // server/simulation_*.cpp
+  kCreateStudy, kGetStudy, kDeleteStudy, kCancelStudy, kStudyCells, kStudyEvents, kStudyPlot,  // server/study_routes.cpp
 };
 
 struct QueryParameter {
