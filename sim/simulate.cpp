@@ -61,6 +61,23 @@ std::array<int, 4> joint_slots(bool leg1_is_a) {
 
 }  // namespace
 
+double zero_dynamics_alpha_dot(const ModelConstants& m, const VirtualConstraints& vc, const Vec5d& th,
+                               const Vec5d& thd) {
+  Eigen::Matrix<double, 5, 5> A = Eigen::Matrix<double, 5, 5>::Zero();
+  Vec5d rhs = Vec5d::Zero();
+  A(0, 0) = 1;
+  rhs[0] = 1;
+  for (int j = 0; j < 4; ++j) {
+    double y, dy, ddy;
+    vc.ss[j].eval(th[0], y, dy, ddy);
+    A.row(1 + j) = m.B.row(j);
+    rhs[1 + j] = dy;
+  }
+  const Vec5d th_star = A.partialPivLu().solve(rhs);  // θ̇ per unit α̇ on the surface
+  const Mat5<double> M = mass_matrix(m, th);
+  return (M * thd).sum() / (M * th_star).sum();
+}
+
 void validate(const SimulationSettings& s) {
   if (s.half_steps < 1 || s.half_steps > 200) throw io::DocumentError("half_steps", "must be an integer in [1, 200]");
   check_range(s.max_time, 0.01, 300, "max_time", "s");
@@ -151,6 +168,13 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   std::array<double, 2> foot_anchor{0.0, 0.0};  // x of each foot where it last landed
   foot_anchor[1] = d->geom_xpos[3 * foot_geom[1]];
   report.poincare.push_back(vc.ss_alpha_dot_start + settings.initial_alpha_dot_error);
+  {
+    Vec7 q0, v0;
+    for (int i = 0; i < kCoordinates; ++i) q0[i] = d->qpos[i], v0[i] = d->qvel[i];
+    Vec5d th0, thd0;
+    chain_from_planar(q0, v0, true, th0, thd0);
+    report.poincare_zero_dynamics.push_back(zero_dynamics_alpha_dot(nominal, vc, th0, thd0));
+  }
   const double x_start = d->qpos[kRootX];
   double x_last_complete = x_start, t_last_complete = 0, effort_last_complete = 0;
   double effort = 0, error_sq = 0;
@@ -215,6 +239,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       phase_start = t;
       ++report.half_steps_completed;
       report.poincare.push_back(alpha_dot);
+      report.poincare_zero_dynamics.push_back(zero_dynamics_alpha_dot(nominal, vc, th, thd));
       x_last_complete = d->qpos[kRootX];
       t_last_complete = t;
       effort_last_complete = effort;

@@ -66,6 +66,16 @@ struct SimulationSettings {
   double max_ss_duration_ratio = 3;  // a single support this many times the plan's: stalled
 };
 
+// The α̇ of the gait's single-support zero dynamics that carries the angular momentum of the state
+// (θ, θ̇; leg 1 standing) about the stance foot. Joint torques do not change that momentum
+// σ = 1ᵀ M(θ) θ̇ (docs/method.md §5); on the gait's surface θ̇ = θ* α̇, θ* the chain rates per unit α̇
+// that give every joint its reference slope dy/dα, so σ = f(α) α̇ with f = 1ᵀ M θ*. A state whose
+// joint rates are off the references has the measured α̇ ≠ σ / f, and once the joints are back on
+// the references the single support runs at σ / f: this, not the measured α̇, is the variable of
+// the step-to-step (Poincaré) map.
+double zero_dynamics_alpha_dot(const ModelConstants& m, const VirtualConstraints& vc, const Vec5d& th,
+                               const Vec5d& thd);
+
 // Throws io::DocumentError naming the field when a setting is out of range.
 void validate(const SimulationSettings& settings);
 
@@ -96,6 +106,10 @@ struct SimulationReport {
   double average_speed = 0, planned_speed = 0;
   double step_length = 0, planned_step_length = 0;
   std::vector<double> poincare;  // α̇ at each single-support start, rad/s
+  // At each single-support start, the α̇ the single support will follow: that of the gait's zero
+  // dynamics carrying the measured angular momentum about the stance foot (see
+  // zero_dynamics_alpha_dot). Equal to `poincare` only when the joint rates are on the gait.
+  std::vector<double> poincare_zero_dynamics;
   double planned_alpha_dot = 0;
   bool poincare_settled = false;
   double tracking_rms = 0, tracking_peak = 0;  // rad, joints

@@ -181,6 +181,7 @@ json report_to_json(const SimulationReport& r, const SimulationSettings& setting
   j["speed"] = {{"measured", r.average_speed}, {"planned", r.planned_speed}};
   j["step_length"] = {{"measured", r.step_length}, {"planned", r.planned_step_length}};
   j["poincare"] = {{"alpha_dot_at_single_support_start", r.poincare},
+                   {"zero_dynamics_alpha_dot_at_single_support_start", r.poincare_zero_dynamics},
                    {"planned", r.planned_alpha_dot},
                    {"settled", r.poincare_settled}};
   j["tracking_error"] = {{"rms", r.tracking_rms}, {"peak", r.tracking_peak}};

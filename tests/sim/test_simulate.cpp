@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "engine/optimizer.hpp"
 #include "sim/simulate.hpp"
@@ -92,6 +93,36 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   EXPECT_LE(r.friction_ratio, 0.7 + 1e-6);
   EXPECT_GT(r.criterion, 0.0);
   EXPECT_GT(r.samples.size(), 500u);
+}
+
+TEST(Simulate, ZeroDynamicsAlphaDotReadsTheAngularMomentum) {
+  // On the plan's single support the state is on the surface: the zero-dynamics α̇ is the α̇.
+  const GaitEvaluator evaluator(gait().request.robot, gait().request.limits, verification_settings(gait().request));
+  const VirtualConstraints vc = virtual_constraints(evaluator, gait().result.parameters);
+  const Trajectory plan = sample_trajectory(evaluator, gait().result.parameters, 1, 0.05);
+  const double pi = std::numbers::pi;
+  int checked = 0;
+  for (const TrajectorySample& p : plan.samples) {
+    if (p.support != Support::kLegA) continue;
+    Vec5d th, thd;
+    th << p.angles[kTibiaA] + pi, p.angles[kFemurA] + pi, p.angles[kTorso], p.angles[kFemurB], p.angles[kTibiaB];
+    thd << p.angular_velocities[kTibiaA], p.angular_velocities[kFemurA], p.angular_velocities[kTorso],
+        p.angular_velocities[kFemurB], p.angular_velocities[kTibiaB];
+    EXPECT_NEAR(zero_dynamics_alpha_dot(evaluator.model(), vc, th, thd), thd[0], 1e-9 * std::abs(thd[0]) + 1e-12);
+    // Off the surface: the swing knee 0.3 rad/s faster, α̇ the same. The angular momentum about the
+    // stance foot grows by the swing tibia's share 1ᵀM e5 · 0.3, and so does σ / f.
+    Vec5d off = thd;
+    off[4] += 0.3;
+    const Mat5<double> M = mass_matrix(evaluator.model(), th);
+    const double f = (M * (thd / thd[0])).sum();
+    EXPECT_NEAR(zero_dynamics_alpha_dot(evaluator.model(), vc, th, off), thd[0] + M.col(4).sum() * 0.3 / f, 1e-9);
+    ++checked;
+  }
+  EXPECT_GE(checked, 10);
+  // the closed loop reports it at every single-support start; the first is the plan's
+  const SimulationReport& r = nominal_walk();
+  ASSERT_EQ(r.poincare_zero_dynamics.size(), r.poincare.size());
+  EXPECT_NEAR(r.poincare_zero_dynamics.front(), r.planned_alpha_dot, 1e-6);
 }
 
 TEST(Simulate, AShrunkTorqueTemplateIsNotReportedAsWalking) {
