@@ -86,6 +86,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
     std::string params, robot;
     double speed = 0.3;
     bool no_coulomb = false;
+    std::string transitions = "paper";
     TrajectoryOptions traj;
   };
   auto ea = std::make_shared<EvaluateArgs>();
@@ -94,6 +95,8 @@ void register_engine_commands(CLI::App& app, Action& action) {
   evaluate->add_option("--robot", ea->robot, "robot document (default RABBIT)");
   evaluate->add_option("--speed", ea->speed, "speed of the equality (22), m/s")->check(CLI::Range(0.0, 3.0));
   evaluate->add_flag("--no-coulomb", ea->no_coulomb, "drop Coulomb friction");
+  evaluate->add_option("--transitions", ea->transitions, "paper (default) or smooth load transfer (docs/method.md §14)")
+      ->check(CLI::IsMember({"paper", "smooth"}));
   add_trajectory_options(evaluate, ea->traj);
   evaluate->callback([ea, &action] {
     action = [ea] {
@@ -115,6 +118,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       request.robot = robot;
       request.limits = default_limits();
       request.coulomb_friction = !ea->no_coulomb;
+      request.transitions = ea->transitions == "smooth" ? Transitions::kSmooth : Transitions::kPaper;
       const GaitEvaluator ev(robot, request.limits, verification_settings(request));
       Evaluation e = ev.make_evaluation();
       ev.evaluate(p, e);
@@ -133,6 +137,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
     std::uint64_t seed = 1;
     int multistart = 0;
     std::string algorithm = "slsqp";
+    std::string transitions = "paper";
     TrajectoryOptions traj;
   };
   auto oa = std::make_shared<OptimizeArgs>();
@@ -140,6 +145,8 @@ void register_engine_commands(CLI::App& app, Action& action) {
   optimize_cmd->add_option("--speed", oa->speed, "desired average speed, m/s")->required()->check(CLI::Range(0.01, 3.0));
   optimize_cmd->add_option("--robot", oa->robot, "robot document (default RABBIT)");
   optimize_cmd->add_flag("--no-coulomb", oa->no_coulomb, "optimize without Coulomb friction");
+  optimize_cmd->add_option("--transitions", oa->transitions, "paper (default) or smooth load transfer (docs/method.md §14)")
+      ->check(CLI::IsMember({"paper", "smooth"}));
   optimize_cmd->add_option("--seed", oa->seed, "seed of the random starts");
   optimize_cmd->add_option("--multistart", oa->multistart, "extra random starts")->check(CLI::Range(0, 64));
   optimize_cmd->add_option("--algorithm", oa->algorithm, "slsqp (default) or auglag")
@@ -153,6 +160,7 @@ void register_engine_commands(CLI::App& app, Action& action) {
       request.robot = load_robot(oa->robot);
       request.limits = default_limits();
       request.coulomb_friction = !oa->no_coulomb;
+      request.transitions = oa->transitions == "smooth" ? Transitions::kSmooth : Transitions::kPaper;
       request.solver.seed = oa->seed;
       request.solver.multistart = oa->multistart;
       request.solver.algorithm = io::parse_algorithm(oa->algorithm).value_or(Algorithm::kSlsqp);

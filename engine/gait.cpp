@@ -176,7 +176,7 @@ struct GaitEvaluator::Work {
     const double leg = m.femur + m.tibia;
     const double f_ref = m.mass * leg * leg;
 
-    const detail::GaitShape<S> g = detail::build_shape(m, lim, p);
+    const detail::GaitShape<S> g = detail::build_shape(m, lim, p, set.transitions == Transitions::kSmooth);
 
     // level 0: the three configurations exist, α decreases over both phases
     put(ev.first_row(kReachConfigurations) + 0, g.reach_ids);
@@ -243,7 +243,7 @@ struct GaitEvaluator::Work {
 
     if (split) {
       // crossings located on the values, moved with p by one Newton step on ω = 0
-      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p));
+      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p), set.transitions == Transitions::kSmooth);
       ss_cost = smooth_cost;
       for (int j = 0; j < 4; ++j) {
         ss_cost += split_integral(
@@ -275,18 +275,38 @@ struct GaitEvaluator::Work {
       if (split) smooth_cost += rd.weights()[k] * split_node(buf.ds_cross, buf.ds_sign, k, st, S(0.5 * g.T_ds));
       motor_rows(nss + k, st);
       const int nf = ev.first_row(kNormalForceDs) + 2 * k;
-      put(nf, (lim.min_normal_force - st.R1[1]) / weight);
-      put(nf + 1, (lim.min_normal_force - st.R2[1]) / weight);
+      bool ends_by_construction = true;
+      if (g.smooth) {
+        // the landing foot's least force rises from zero, the lifting foot's falls to zero
+        // (docs/method.md §14): both vanish at their phase change by construction
+        const double tau = 0.5 * (1.0 - rd.x()[k]);
+        put(nf, (lim.min_normal_force * tau - st.R1[1]) / weight);
+        put(nf + 1, (lim.min_normal_force * (1.0 - tau) - st.R2[1]) / weight);
+      } else {
+        ends_by_construction = false;
+        put(nf, (lim.min_normal_force - st.R1[1]) / weight);
+        put(nf + 1, (lim.min_normal_force - st.R2[1]) / weight);
+      }
       const double mu = lim.friction_coefficient;
       const int fc = ev.first_row(kFrictionConeDs) + 4 * k;
       put(fc + 0, (st.R1[0] - mu * st.R1[1]) / weight);
       put(fc + 1, (-st.R1[0] - mu * st.R1[1]) / weight);
       put(fc + 2, (st.R2[0] - mu * st.R2[1]) / weight);
       put(fc + 3, (-st.R2[0] - mu * st.R2[1]) / weight);
+      if (ends_by_construction && (k == 0 || k == nds - 1)) {
+        // Smooth transitions: at touch-down (the first node, τ = 0) the front foot's reaction and
+        // at lift-off (the last node, τ = 1) the rear foot's are zero by construction
+        // (docs/method.md §14). Their rows would be 0 up to rounding, always active with gradients
+        // of rounding: they hold, and say so as inactive rows.
+        const int foot_rows = k == 0 ? 0 : 1;  // R1 at τ = 0, R2 at τ = 1
+        put(nf + foot_rows, S(-1.0));
+        put(fc + 2 * foot_rows, S(-1.0));
+        put(fc + 2 * foot_rows + 1, S(-1.0));
+      }
     }
 
     if (split) {
-      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p));
+      const detail::GaitShape<double> gv = detail::build_shape<double>(m, lim, values_of(p), set.transitions == Transitions::kSmooth);
       auto rate_value = [&](int j, double x) {
         detail::NodeState<double> s2;
         Vec5<double> q2;

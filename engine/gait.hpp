@@ -34,6 +34,11 @@
 
 namespace gaitsynth {
 
+// How the load moves between the feet at touch-down and lift-off (docs/method.md §14): the paper's
+// gait (the normal forces and torques jump), or smooth (the landing foot's normal force rises from
+// zero, the lifting foot's falls to zero, motor torques continuous).
+enum class Transitions { kPaper, kSmooth };
+
 struct EvaluationSettings {
   double speed = 0.3;             // v of (22), m/s
   int ss_intervals = 32;          // Chebyshev intervals over SS (nodes = intervals + 1)
@@ -42,6 +47,7 @@ struct EvaluationSettings {
   // §6); ε = 0 is the exact law (docs/method.md §2).
   double friction_smoothing = 0;  // rad/s
   bool coulomb_friction = true;   // false drops Γs entirely (Fig. 8's second curve)
+  Transitions transitions = Transitions::kPaper;
 };
 
 enum class ConstraintKind { kInequality, kEquality };

@@ -35,6 +35,7 @@ EvaluationSettings verification_settings(const OptimizeRequest& request) {
   s.ds_intervals = request.solver.verify_ds_intervals;
   s.friction_smoothing = 0.0;
   s.coulomb_friction = request.coulomb_friction;
+  s.transitions = request.transitions;
   return s;
 }
 

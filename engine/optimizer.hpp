@@ -79,6 +79,7 @@ struct OptimizeRequest {
   Robot robot;
   Limits limits;
   bool coulomb_friction = true;
+  Transitions transitions = Transitions::kPaper;  // docs/method.md §14
   SolverOptions solver;
   std::optional<Parameters> warm_start;  // starting point instead of the default guess
 };

@@ -53,6 +53,7 @@ EvaluationSettings StagePipeline::search_settings(double smoothing, int ss_inter
   s.ds_intervals = ds_intervals;
   s.friction_smoothing = smoothing;
   s.coulomb_friction = request_.coulomb_friction;
+  s.transitions = request_.transitions;
   return s;
 }
 

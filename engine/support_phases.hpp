@@ -67,6 +67,43 @@ Poly<S, 5> hermite_with_midpoint(const S& p0, const S& m0, const S& p1, const S&
   return Poly<S, 5>{{h.c[0], h.c[1], h.c[2] + k, h.c[3] - 2.0 * k, k}};
 }
 
+// A polynomial widened to N coefficients by zeros (Horner then evaluates exactly as before).
+template <int N, class S, int M>
+Poly<S, N> widen(const Poly<S, M>& p) {
+  static_assert(N >= M);
+  Poly<S, N> out;
+  for (int k = 0; k < N; ++k) out.c[k] = k < M ? p.c[k] : S(0);
+  return out;
+}
+
+// Quintic Hermite on [0, 1]: values p0, p1, slopes m0, m1 and second derivatives a0, a1 (in s):
+// the cubic Hermite plus s²(1−s)²(a + b s), which keeps its values and slopes at both ends and has
+// second derivative 2a at 0 and 2(a + b) at 1.
+template <class S>
+Poly<S, 6> hermite5(const S& p0, const S& m0, const S& a0, const S& p1, const S& m1, const S& a1) {
+  const Poly<S, 4> h = hermite(p0, m0, p1, m1);
+  const S a = 0.5 * (a0 - 2.0 * h.c[2]);
+  const S b = 0.5 * (a1 - 2.0 * h.c[2] - 6.0 * h.c[3]) - a;
+  // s²(1−s)²(a + b s) = a s² + (b − 2a) s³ + (a − 2b) s⁴ + b s⁵
+  return Poly<S, 6>{{h.c[0], h.c[1], h.c[2] + a, h.c[3] + b - 2.0 * a, a - 2.0 * b, b}};
+}
+
+// Sextic through `mid` at s = 1/2 with values, slopes and second derivatives at both ends: the
+// cubic Hermite plus s²(1−s)²(a + b s + c s²); b = c = 0 is the paper's quartic (7).
+template <class S>
+Poly<S, 7> hermite6_with_midpoint(const S& p0, const S& m0, const S& a0, const S& p1, const S& m1, const S& a1,
+                                  const S& mid) {
+  const Poly<S, 4> h = hermite(p0, m0, p1, m1);
+  const S h_mid = 0.5 * (p0 + p1) + 0.125 * (m0 - m1);
+  const S a = 0.5 * (a0 - 2.0 * h.c[2]);               // q(0)
+  const S q1 = 0.5 * (a1 - 2.0 * h.c[2] - 6.0 * h.c[3]);  // q(1) = a + b + c
+  const S qm = 16.0 * (mid - h_mid);                   // q(1/2) = a + b/2 + c/4
+  const S b = 4.0 * qm - 3.0 * a - q1;
+  const S c = 2.0 * q1 + 2.0 * a - 4.0 * qm;
+  // s²(1−s)² q(s) = a s² + (b − 2a) s³ + (c − 2b + a) s⁴ + (b − 2c) s⁵ + c s⁶
+  return Poly<S, 7>{{h.c[0], h.c[1], h.c[2] + a, h.c[3] + b - 2.0 * a, c - 2.0 * b + a, b - 2.0 * c, c}};
+}
+
 // atan2(y, x) with the derivative of the same fixed size: Eigen's AutoDiff atan2 returns a
 // dynamic-size derivative vector, one heap allocation per call.
 inline double angle_of(double y, double x) { return std::atan2(y, x); }
@@ -147,6 +184,29 @@ void swing_slopes_for_rest(const ModelConstants& m, const Vec5<S>& th, const S& 
   s4 = (A(0, 3) * rhs1 - rhs0 * A(1, 3)) / det;
 }
 
+// Swing-leg second derivatives δ3**, δ4** (in α) giving zero swing-foot acceleration on the SS
+// surface: with θ̇ = θ* α̇ the foot's velocity J θ* α̇ is zero (the slopes above), so its
+// acceleration is (J θ** + J̇(θ*)) α̇², whatever α̈: a 2×2 solve again (docs/method.md §14).
+template <class S>
+void swing_curvatures_for_rest(const ModelConstants& m, const Vec5<S>& th, const Vec5<S>& th_star, const S& c1,
+                               const S& c2, S& c3, S& c4) {
+  const Mat25<S> J = chain_jacobian(m.rho, th);
+  Eigen::Matrix<S, 2, 5> A;
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 5; ++c) {
+      S v = S(0);
+      for (int k = 0; k < 5; ++k)
+        if (m.T(k, c) != 0) v += J(r, k) * m.T(k, c);
+      A(r, c) = v;
+    }
+  const Vec2<S> bias = chain_bias(m.rho, th, th_star);
+  const S rhs0 = -(c1 * A(0, 1) + c2 * A(0, 2) + bias[0]);
+  const S rhs1 = -(c1 * A(1, 1) + c2 * A(1, 2) + bias[1]);
+  const S det = away_from_zero(S(A(0, 3) * A(1, 4) - A(0, 4) * A(1, 3)), 1e-9);
+  c3 = (rhs0 * A(1, 4) - A(0, 4) * rhs1) / det;
+  c4 = (A(0, 3) * rhs1 - rhs0 * A(1, 3)) / det;
+}
+
 // Everything about a half step that does not depend on the node: boundary configurations,
 // polynomials, boundary velocities.
 template <class S>
@@ -157,19 +217,34 @@ struct GaitShape {
   S reach_ids, reach_fds, reach_int;
   // SS
   S alpha_iss, alpha_fss, alpha_dot_iss, alpha_dot_fss;
-  std::array<Poly<S, 5>, 4> ss_delta;  // δ1..δ4 as quartics in s = (α − α_iss)/(α_fss − α_iss)
+  // δ1..δ4 in s = (α − α_iss)/(α_fss − α_iss): quartics (7); with smooth transitions δ3, δ4 are
+  // sextics that also fix the curvatures at both ends (docs/method.md §14)
+  std::array<Poly<S, 7>, 4> ss_delta;
   S ss_dalpha;                         // α_fss − α_iss
   Vec5<S> th_star_fss;                 // θ* at the end of SS (for the DS start velocity)
   // DS
   S alpha_ids, alpha_fds, alpha_dot_ids, alpha_dot_fds;
-  Poly<S, 4> ds_alpha;                 // α as a cubic in τ = t / T_ds
-  std::array<Poly<S, 4>, 2> ds_delta;  // δ1, δ2 as cubics in u = (α − α_ids)/(α_fds − α_ids)
+  // α in τ = t / T_ds, δ1, δ2 in u = (α − α_ids)/(α_fds − α_ids): cubics, quintics with smooth
+  // transitions (docs/method.md §14)
+  Poly<S, 6> ds_alpha;
+  std::array<Poly<S, 6>, 2> ds_delta;
+  bool smooth = false;
+  S alpha_ddot_iss = S(0), alpha_ddot_fss = S(0);  // smooth transitions: α̈ at the SS ends by (14)
   S ds_dalpha;                         // α_fds − α_ids
 };
 
 template <class S>
-GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Eigen::Matrix<S, kParameterCount, 1>& p) {
+struct SsGeometry;
+template <class S>
+SsGeometry<S> ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double s);
+template <class S>
+void ss_momentum_terms(const ModelConstants& m, const SsGeometry<S>& geo, S& f, S& f_prime, S& mass_xg);
+
+template <class S>
+GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Eigen::Matrix<S, kParameterCount, 1>& p,
+                         bool smooth = false) {
   GaitShape<S> g;
+  g.smooth = smooth;
   const double margin = limits.leg_reach_margin;
   g.T_ds = away_from_zero(p[kDoubleSupportDuration], 1e-4);
   g.d = away_from_zero(p[kStepLength], 1e-4);
@@ -195,8 +270,33 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   g.ss_dalpha = away_from_zero(S(g.alpha_fss - g.alpha_iss), 1e-6);
   for (int j = 0; j < 4; ++j) {
     // δ3 and its slope are continuous through the inter-femur angle; keep q_int on the same branch
-    g.ss_delta[j] = hermite_with_midpoint(q_iss[j + 1], S(slope_iss[j] * g.ss_dalpha), q_fss[j + 1],
-                                          S(slope_fss[j] * g.ss_dalpha), q_int[j + 1]);
+    g.ss_delta[j] = widen<7>(hermite_with_midpoint(q_iss[j + 1], S(slope_iss[j] * g.ss_dalpha), q_fss[j + 1],
+                                                   S(slope_fss[j] * g.ss_dalpha), q_int[j + 1]));
+  }
+  // Smooth transitions: the swing foot also leaves and meets the ground with zero acceleration
+  // (the DS has it pinned), so δ3, δ4 get the curvatures at both ends that give it.
+  std::array<S, 4> curv_iss{}, curv_fss{};  // d²δj/dα² at the SS ends
+  if (smooth) {
+    const S inv2 = 1.0 / (g.ss_dalpha * g.ss_dalpha);
+    for (int end = 0; end < 2; ++end) {
+      const double s = end;
+      std::array<S, 4>& curv = end == 0 ? curv_iss : curv_fss;
+      const std::array<S, 4>& slope = end == 0 ? slope_iss : slope_fss;
+      for (int j = 0; j < 2; ++j) {
+        S v, d1, d2;
+        g.ss_delta[j].eval(s, v, d1, d2);
+        curv[j] = d2 * inv2;
+      }
+      Vec5<S> q_star;
+      q_star << S(1), slope[0], slope[1], slope[2], slope[3];
+      const Vec5<S> th_star = m.T * q_star;
+      swing_curvatures_for_rest(m, end == 0 ? th_iss : th_fss, th_star, curv[0], curv[1], curv[2], curv[3]);
+    }
+    for (int j = 2; j < 4; ++j)
+      g.ss_delta[j] = hermite6_with_midpoint(q_iss[j + 1], S(slope_iss[j] * g.ss_dalpha),
+                                             S(curv_iss[j] * g.ss_dalpha * g.ss_dalpha), q_fss[j + 1],
+                                             S(slope_fss[j] * g.ss_dalpha), S(curv_fss[j] * g.ss_dalpha * g.ss_dalpha),
+                                             q_int[j + 1]);
   }
   g.alpha_dot_iss = p[kAlphaDotIss];
   g.alpha_dot_fss = p[kAlphaDotFss];
@@ -214,10 +314,47 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   const S slope1_ids = (thd_ids[1] - thd_ids[0]) / alpha_dot_ids_safe;
   const S slope2_ids = (thd_ids[2] - thd_ids[1]) / alpha_dot_ids_safe;
   g.ds_dalpha = away_from_zero(S(g.alpha_fds - g.alpha_ids), 1e-6);
-  g.ds_alpha = hermite(g.alpha_ids, S(g.alpha_dot_ids * g.T_ds), g.alpha_fds, S(g.alpha_dot_fds * g.T_ds));
   const Vec5<S> q_ids = paper_from_chain(g.th_ids), q_fds = paper_from_chain(g.th_fds);
-  g.ds_delta[0] = hermite(q_ids[1], S(slope1_ids * g.ds_dalpha), q_fds[1], S(p[kDelta1SlopeIss] * g.ds_dalpha));
-  g.ds_delta[1] = hermite(q_ids[2], S(slope2_ids * g.ds_dalpha), q_fds[2], S(p[kDelta2SlopeIss] * g.ds_dalpha));
+  if (!smooth) {
+    g.ds_alpha = widen<6>(hermite(g.alpha_ids, S(g.alpha_dot_ids * g.T_ds), g.alpha_fds, S(g.alpha_dot_fds * g.T_ds)));
+    g.ds_delta[0] =
+        widen<6>(hermite(q_ids[1], S(slope1_ids * g.ds_dalpha), q_fds[1], S(p[kDelta1SlopeIss] * g.ds_dalpha)));
+    g.ds_delta[1] =
+        widen<6>(hermite(q_ids[2], S(slope2_ids * g.ds_dalpha), q_fds[2], S(p[kDelta2SlopeIss] * g.ds_dalpha)));
+    return g;
+  }
+  // Smooth transitions: DS starts with the SS end accelerations relabelled and ends with the SS
+  // start accelerations, α̈ at the SS ends by (14) (docs/method.md §14).
+  for (int end = 0; end < 2; ++end) {
+    S f, f_prime, mass_xg;
+    ss_momentum_terms(m, ss_geometry(m, g, double(end)), f, f_prime, mass_xg);
+    const S ad = end == 0 ? g.alpha_dot_iss : g.alpha_dot_fss;
+    const S f_safe = away_from_zero(f, 1e-9);
+    (end == 0 ? g.alpha_ddot_iss : g.alpha_ddot_fss) = -(m.gravity * mass_xg + f_prime * ad * ad) / f_safe;
+  }
+  auto ss_accelerations = [&](int end) {
+    const SsGeometry<S> geo = ss_geometry(m, g, double(end));
+    const S ad = end == 0 ? g.alpha_dot_iss : g.alpha_dot_fss;
+    const S add = end == 0 ? g.alpha_ddot_iss : g.alpha_ddot_fss;
+    return Vec5<S>(geo.th_star * add + geo.th_star2 * (ad * ad));
+  };
+  const Vec5<S> thdd_ids = relabel_rates(ss_accelerations(1));
+  const Vec5<S> thdd_fds = ss_accelerations(0);
+  // θ̈1 − θ̈0 = δ1' α̈ + δ1'' α̇², θ̈2 − θ̈1 = δ2' α̈ + δ2'' α̇² (in α), at each end
+  const S ad_i2 = alpha_dot_ids_safe * alpha_dot_ids_safe;
+  const S ad_f = away_from_zero(g.alpha_dot_fds, 1e-6);
+  const S ad_f2 = ad_f * ad_f;
+  const S curv1_ids = (thdd_ids[1] - thdd_ids[0] - slope1_ids * thdd_ids[0]) / ad_i2;
+  const S curv2_ids = (thdd_ids[2] - thdd_ids[1] - slope2_ids * thdd_ids[0]) / ad_i2;
+  const S curv1_fds = (thdd_fds[1] - thdd_fds[0] - p[kDelta1SlopeIss] * thdd_fds[0]) / ad_f2;
+  const S curv2_fds = (thdd_fds[2] - thdd_fds[1] - p[kDelta2SlopeIss] * thdd_fds[0]) / ad_f2;
+  const S T2 = g.T_ds * g.T_ds, u2 = g.ds_dalpha * g.ds_dalpha;
+  g.ds_alpha = hermite5(g.alpha_ids, S(g.alpha_dot_ids * g.T_ds), S(thdd_ids[0] * T2), g.alpha_fds,
+                        S(g.alpha_dot_fds * g.T_ds), S(thdd_fds[0] * T2));
+  g.ds_delta[0] = hermite5(q_ids[1], S(slope1_ids * g.ds_dalpha), S(curv1_ids * u2), q_fds[1],
+                           S(p[kDelta1SlopeIss] * g.ds_dalpha), S(curv1_fds * u2));
+  g.ds_delta[1] = hermite5(q_ids[2], S(slope2_ids * g.ds_dalpha), S(curv2_ids * u2), q_fds[2],
+                           S(p[kDelta2SlopeIss] * g.ds_dalpha), S(curv2_fds * u2));
   return g;
 }
 

@@ -161,7 +161,7 @@ Trajectory sample_trajectory(const GaitEvaluator& ev, const Parameters& p, int h
   ev.evaluate(p, e);
   if (!e.defined) throw std::invalid_argument("the gait is undefined at these parameters (a level 0-4 constraint fails)");
 
-  const detail::GaitShape<double> g = detail::build_shape<double>(m, ev.limits(), p);
+  const detail::GaitShape<double> g = detail::build_shape<double>(m, ev.limits(), p, ev.settings().transitions == Transitions::kSmooth);
   const SingleSupportClock clock(ev, g, std::max(64, 2 * ev.settings().ss_intervals));
   Trajectory traj;
   traj.speed = ev.settings().speed;

@@ -19,8 +19,10 @@ double binomial(int n, int k) {
 }
 
 template <int N>
-std::vector<double> coefficients_of(const detail::Poly<double, N>& p) {
-  return std::vector<double>(p.c.begin(), p.c.end());
+std::vector<double> coefficients_of(const detail::Poly<double, N>& p, size_t size) {
+  // the first `size`: the paper's degrees (SS quartics, DS cubics, the rest zeros) unless smooth
+  // transitions raised them (docs/method.md §14)
+  return std::vector<double>(p.c.begin(), p.c.begin() + std::min<size_t>(size, N));
 }
 
 // y = a + b·δ for each coefficient (the constant also gets `offset`).
@@ -75,7 +77,7 @@ void ds_rear_leg(const ModelConstants& m, double step_length, double alpha, doub
 
 VirtualConstraints virtual_constraints(const GaitEvaluator& ev, const Parameters& p, double table_dt) {
   const ModelConstants& m = ev.model();
-  const detail::GaitShape<double> g = detail::build_shape<double>(m, ev.limits(), p);
+  const detail::GaitShape<double> g = detail::build_shape<double>(m, ev.limits(), p, ev.settings().transitions == Transitions::kSmooth);
   VirtualConstraints vc;
   vc.step_length = g.d;
   vc.femur_length = m.femur;
@@ -85,9 +87,10 @@ VirtualConstraints virtual_constraints(const GaitEvaluator& ev, const Parameters
   vc.ss_alpha_end = g.alpha_fss;
   vc.ss_alpha_dot_start = g.alpha_dot_iss;
   vc.ss_alpha_dot_end = g.alpha_dot_fss;
+  const size_t ss_size = g.smooth ? 7 : 5, ds_size = g.smooth ? 6 : 4;
   // δ1..δ4 → knee1, hip1, hip2, knee2
-  const std::vector<double> d1 = coefficients_of(g.ss_delta[0]), d2 = coefficients_of(g.ss_delta[1]),
-                            d3 = coefficients_of(g.ss_delta[2]), d4 = coefficients_of(g.ss_delta[3]);
+  const std::vector<double> d1 = coefficients_of(g.ss_delta[0], ss_size), d2 = coefficients_of(g.ss_delta[1], ss_size),
+                            d3 = coefficients_of(g.ss_delta[2], ss_size), d4 = coefficients_of(g.ss_delta[3], ss_size);
   std::vector<double> d3_minus_d2(d3.size());
   for (size_t k = 0; k < d3.size(); ++k) d3_minus_d2[k] = d3[k] - d2[k];
   const std::vector<double> ss_out[4] = {affine(d1, -1, -kPi), affine(d2, -1, -kPi), affine(d3_minus_d2, 1, -kPi),
@@ -101,13 +104,13 @@ VirtualConstraints virtual_constraints(const GaitEvaluator& ev, const Parameters
   vc.ds_alpha_end = g.alpha_fds;
   vc.ds_alpha_dot_start = g.alpha_dot_ids;
   vc.ds_alpha_dot_end = g.alpha_dot_fds;
-  vc.ds[0].s_coefficients = affine(coefficients_of(g.ds_delta[0]), -1, -kPi);
-  vc.ds[1].s_coefficients = affine(coefficients_of(g.ds_delta[1]), -1, -kPi);
+  vc.ds[0].s_coefficients = affine(coefficients_of(g.ds_delta[0], ds_size), -1, -kPi);
+  vc.ds[1].s_coefficients = affine(coefficients_of(g.ds_delta[1], ds_size), -1, -kPi);
   for (auto& poly : vc.ds) {
     poly.alpha_start = g.alpha_ids;
     poly.alpha_end = g.alpha_fds;
   }
-  vc.ds_alpha_of_time = coefficients_of(g.ds_alpha);
+  vc.ds_alpha_of_time = coefficients_of(g.ds_alpha, ds_size);
 
   // Tables from one sampled half step: SS on leg a, then DS with leg b in front (leg 1).
   const Trajectory traj = sample_trajectory(ev, p, 1, table_dt);

@@ -177,9 +177,9 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
   const bool sweep = kind == JobKind::kSweep;
   try {
     if (sweep)
-      io::reject_unknown_fields(doc, {"speeds", "robot", "coulomb_friction", "limits", "solver", "warm_start"}, "");
+      io::reject_unknown_fields(doc, {"speeds", "robot", "coulomb_friction", "limits", "solver", "warm_start", "transitions"}, "");
     else
-      io::reject_unknown_fields(doc, {"speed", "robot", "coulomb_friction", "limits", "solver", "warm_start"}, "");
+      io::reject_unknown_fields(doc, {"speed", "robot", "coulomb_friction", "limits", "solver", "warm_start", "transitions"}, "");
 
     OptimizeRequest& r = out.request;
     // speed / speeds
@@ -213,6 +213,7 @@ JobRequest job_request_from_json(const json& doc, JobKind kind, const RequestLim
       if (!it->is_boolean()) throw bad_field("coulomb_friction", std::string("must be true or false, got ") + it->type_name());
       r.coulomb_friction = it->get<bool>();
     }
+    if (const auto it = doc.find("transitions"); it != doc.end()) r.transitions = io::transitions_from_json(*it, "transitions");
 
     // solver: the engine's own validation, then the server's caps on what costs time
     SolverOptions base;

@@ -441,6 +441,14 @@ SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const
   return s;
 }
 
+const char* transitions_name(Transitions t) { return t == Transitions::kSmooth ? "smooth" : "paper"; }
+
+Transitions transitions_from_json(const json& doc, const std::string& path) {
+  if (doc.is_string() && doc == "paper") return Transitions::kPaper;
+  if (doc.is_string() && doc == "smooth") return Transitions::kSmooth;
+  throw DocumentError(path, "must be \"paper\" or \"smooth\", got " + doc.dump());
+}
+
 json result_to_json(const OptimizeRequest& request, const OptimizeResult& result) {
   const GaitEvaluator ev(request.robot, request.limits, verification_settings(request));
   Evaluation e = ev.make_evaluation();
@@ -449,6 +457,7 @@ json result_to_json(const OptimizeRequest& request, const OptimizeResult& result
   doc["schema"] = kResultSchema;
   doc["speed"] = request.speed;
   doc["coulomb_friction"] = request.coulomb_friction;
+  doc["transitions"] = transitions_name(request.transitions);
   doc["step_length"] = result.parameters[kStepLength];
   doc["single_support_duration"] = result.ss_duration;
   doc["double_support_duration"] = result.ds_duration;
@@ -475,6 +484,7 @@ StoredGait result_from_json(const json& doc) {
   StoredGait g;
   g.request.speed = require_number(doc.at("speed"), "result.speed", 0, 100, "m/s");
   g.request.coulomb_friction = doc.value("coulomb_friction", true);
+  if (doc.contains("transitions")) g.request.transitions = transitions_from_json(doc["transitions"], "result.transitions");
   g.request.robot = robot_from_json(doc.at("robot"), rabbit(), "result.robot");
   g.request.limits = limits_from_json(doc.at("limits"), default_limits(), "result.limits");
   if (doc.contains("solver") && doc["solver"].contains("options"))

@@ -80,6 +80,10 @@ std::string trajectory_to_csv(const Trajectory& trajectory);
 
 json solver_to_json(const SolverOptions& solver);
 SolverOptions solver_from_json(const json& doc, const SolverOptions& base, const std::string& where = "solver");
+// `transitions` of a request or result (docs/method.md §14): "paper" or "smooth"; DocumentError
+// naming `path` otherwise.
+const char* transitions_name(Transitions t);
+Transitions transitions_from_json(const json& doc, const std::string& path = "transitions");
 
 // `gaitsynth.result/1`: the result plus everything needed to re-create the gait (robot, limits,
 // coulomb_friction, solver), so a stored result alone can be re-sampled or used as a warm start.

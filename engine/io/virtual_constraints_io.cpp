@@ -42,13 +42,13 @@ json virtual_constraints_to_json(const VirtualConstraints& vc) {
   json ss;
   ss["alpha_range"] = {vc.ss_alpha_start, vc.ss_alpha_end};
   ss["alpha_dot_range"] = {vc.ss_alpha_dot_start, vc.ss_alpha_dot_end};
-  ss["degree"] = 4;
+  ss["degree"] = static_cast<int>(vc.ss[0].s_coefficients.size()) - 1;
   for (int j = 0; j < 4; ++j) ss["joints"][kSsJoints[j]] = polynomial_json(vc.ss[j]);
   ss["table"] = table_json(vc.ss_table, kSsJoints);
   json ds;
   ds["alpha_range"] = {vc.ds_alpha_start, vc.ds_alpha_end};
   ds["alpha_dot_range"] = {vc.ds_alpha_dot_start, vc.ds_alpha_dot_end};
-  ds["degree"] = 3;
+  ds["degree"] = static_cast<int>(vc.ds[0].s_coefficients.size()) - 1;
   ds["joints"]["front_knee"] = polynomial_json(vc.ds[0]);
   ds["joints"]["front_hip"] = polynomial_json(vc.ds[1]);
   ds["rear_leg"] = {{"closure", "rear foot at (-step_length, 0) from the front foot, knee on the +x side of the hip-foot line"},

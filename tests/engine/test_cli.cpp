@@ -126,6 +126,7 @@ TEST_F(Cli, BadArgumentsExitWithCode2AndNameTheArgument) {
   expect_usage_error("optimize", "--speed");
   expect_usage_error("optimize --speed fast", "--speed");
   expect_usage_error("optimize --speed 7", "--speed");
+  expect_usage_error("optimize --speed 0.3 --transitions soft", "--transitions");
   expect_usage_error("optimize --speed 0.3 --half-steps 0", "--half-steps");
   expect_usage_error("evaluate", "--params");
   expect_usage_error("evaluate --params " + path("missing.json"), "--params");
@@ -165,5 +166,21 @@ TEST_F(Cli, OptimizeWritesValidResultAndTrajectoryDocuments) {
   EXPECT_EQ(e.code, 0) << e.err;
 }
 
+}  // namespace
+}  // namespace gaitsynth::test
+
+namespace gaitsynth::test {
+namespace {
+TEST_F(Cli, OptimizeWithSmoothTransitionsWritesTheOptionIntoTheResult) {
+  const CommandRun r = run("optimize --speed 0.3 --transitions smooth --out " + path("smooth.json"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  const json doc = read_json("smooth.json");
+  EXPECT_EQ(doc["transitions"], "smooth");
+  EXPECT_TRUE(doc["feasible"].get<bool>());
+  // the evaluation of the same parameters in the same mode agrees with the optimizer
+  const CommandRun e = run("evaluate --params " + path("smooth.json") + " --transitions smooth");
+  EXPECT_EQ(e.code, 0) << e.err;
+  EXPECT_NEAR(json::parse(e.out)["criterion"].get<double>(), doc["criterion"].get<double>(), 1e-9 * doc["criterion"].get<double>());
+}
 }  // namespace
 }  // namespace gaitsynth::test

@@ -130,6 +130,38 @@ TEST_P(Gradients, MatchCentralFiniteDifferencesForEveryRow) {
 
 INSTANTIATE_TEST_SUITE_P(FrictionSmoothing, Gradients, ::testing::Values(0.2, 0.05));
 
+TEST(Gradients, MatchCentralFiniteDifferencesWithSmoothTransitions) {
+  // the extra terms of docs/method.md §14 (SS swing curvatures, α̈ at the SS ends by (14), the DS
+  // quintics, the ramped normal-force rows) through the same harness
+  ASSERT_TRUE(feasible_optimum().feasible);
+  EvaluationSettings s = settings_with(32, 12, 0.05);
+  s.transitions = Transitions::kSmooth;
+  const GaitEvaluator ev(rabbit(), default_limits(), s);
+  const GaitEvaluator paper(rabbit(), default_limits(), settings_with(32, 12, 0.05));
+  int defined = 0;
+  for (const Point& pt : points(ev)) {
+    SCOPED_TRACE(pt.name);
+    Evaluation e = ev.make_evaluation();
+    ev.evaluate(pt.p, e);
+    if (!e.defined) continue;  // the initial guess: its DS cannot be computed with these ends
+    ++defined;
+    // Step 1e-4 and floor 1e-4 instead of 1e-5 and 1e-6: the swing foot now meets the ground with
+    // zero acceleration too, its height near touch-down is O(s³), about 1e-6 of y_max at the last
+    // interior node, the difference of sextic terms of order one; the clearance row's central
+    // differences carry that rounding over h (the error grows as 1/h: measured 2e-4, 8e-4, 1e-2,
+    // 0.15 relative at h = 1e-3 … 1e-6), so rows whose derivative is that small are compared
+    // absolutely, with a step where the rounding stays below the tolerance.
+    const Derivatives a = analytic(ev, pt.p), n = numeric(ev, pt.p, 1e-4);
+    EXPECT_LT((a.values - n.values).cwiseAbs().maxCoeff(), 1e-12 * (1 + a.values.cwiseAbs().maxCoeff()));
+    const Report r = compare(a.rows, n.rows, 1e-4);
+    EXPECT_LT(r.max_error, kTolerance) << row_name(ev, r.worst_row) << " d/d " << kParameterNames[r.worst_column];
+    // not vacuous: the smooth gait is another function of p than the paper's
+    const Derivatives b = analytic(paper, pt.p);
+    EXPECT_GT((a.rows.row(0) - b.rows.row(0)).cwiseAbs().maxCoeff(), 1.0);
+  }
+  EXPECT_GE(defined, 3);
+}
+
 TEST(GradientEntryPoints, AgreeOnTheValuesUnderEveryFrictionLaw) {
   // evaluate() and evaluate_with_gradient() are two code paths (double and AutoDiff); whatever
   // the friction law, they must report the same criterion, durations and rows.

@@ -265,6 +265,32 @@ TEST(SolverDocument, EveryBadInputNamesItsField) {
 
 // ---- result ------------------------------------------------------------------------------------------
 
+TEST(ResultDocument, CarriesTransitions) {
+  OptimizeRequest request;
+  request.robot = rabbit();
+  request.limits = default_limits();
+  OptimizeResult result;
+  const GaitEvaluator ev(request.robot, request.limits, verification_settings(request));
+  result.parameters = initial_guess(ev, request.speed);
+  json doc = json::parse(result_to_json(request, result).dump());
+  EXPECT_EQ(doc["transitions"], "paper");
+  EXPECT_EQ(result_from_json(doc).request.transitions, Transitions::kPaper);
+  request.transitions = Transitions::kSmooth;
+  doc = json::parse(result_to_json(request, result).dump());
+  EXPECT_EQ(doc["transitions"], "smooth");
+  EXPECT_EQ(result_from_json(doc).request.transitions, Transitions::kSmooth);
+  // a stored result of before the option is the paper's gait
+  doc.erase("transitions");
+  EXPECT_EQ(result_from_json(doc).request.transitions, Transitions::kPaper);
+  doc["transitions"] = "soft";
+  try {
+    result_from_json(doc);
+    ADD_FAILURE();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.path(), "result.transitions");
+  }
+}
+
 TEST(ResultDocument, RoundTrips) {
   OptimizeRequest request;
   request.speed = 0.35;

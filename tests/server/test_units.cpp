@@ -33,6 +33,26 @@ TEST(Requests, AMinimalJobTakesTheDefaultsAndTheServerTimeLimit) {
   EXPECT_EQ(r.document, json({{"speed", 0.4}}));
 }
 
+TEST(Requests, TransitionsIsAFieldOfTheJobRequest) {
+  EXPECT_EQ(parse_job_request(R"({"speed": 0.3})", JobKind::kOptimize, RequestLimits{}).request.transitions,
+            Transitions::kPaper);
+  EXPECT_EQ(parse_job_request(R"({"speed": 0.3, "transitions": "smooth"})", JobKind::kOptimize, RequestLimits{})
+                .request.transitions,
+            Transitions::kSmooth);
+  EXPECT_EQ(parse_job_request(R"({"speeds": [0.3], "transitions": "smooth"})", JobKind::kSweep, RequestLimits{})
+                .request.transitions,
+            Transitions::kSmooth);
+  for (const char* body : {R"({"speed": 0.3, "transitions": "soft"})", R"({"speed": 0.3, "transitions": true})"}) {
+    try {
+      parse_job_request(body, JobKind::kOptimize, RequestLimits{});
+      ADD_FAILURE() << body;
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.status(), 400);
+      EXPECT_EQ(e.field(), "transitions");
+    }
+  }
+}
+
 TEST(Requests, OverridesAreApplied) {
   const JobRequest r = parse_job_request(
       R"({"speed": 0.5, "coulomb_friction": false, "robot": {"links": {"torso": {"mass": 13}}},
