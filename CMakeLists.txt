@@ -13,6 +13,11 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12's -Wrestrict misfires inside std::char_traits<char>::copy when std::string concatenation is
+# inlined at -O2 (GCC bug 105651, fixed in GCC 13); it says nothing about our code
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 option(GAITSYNTH_WERROR "treat warnings as errors (CI)" OFF)
 if(GAITSYNTH_WERROR)
   add_compile_options(-Werror)

@@ -223,6 +223,7 @@ ArtifactBody Artifacts::trajectory(const JobRecord& job, const TrajectoryQuery& 
   const double samples = expected_samples(q.half_steps, q.dt, gait.result.ss_duration + gait.result.ds_duration);
   const char* content_type = q.csv ? "text/csv; charset=utf-8" : "application/json";
   if (samples > kStreamedSamples) {
+    check_sample_count(q.half_steps, q.dt, gait.result.ss_duration + gait.result.ds_duration, config_.limits);
     // The samples are made on the first piece, so a revalidation (304) samples nothing, and cached
     // in their compact form, shared by every response sending them: concurrent readers sample once.
     auto body = std::make_shared<StreamedBody>();

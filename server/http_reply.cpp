@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "server/http_util.hpp"
+#include "server/log.hpp"
 #include "server/requests.hpp"
 
 #include <httplib.h>  // last: see http_transport.hpp
@@ -85,9 +86,15 @@ void send_streamed(const httplib::Request& req, httplib::Response& res, std::sha
   const std::string type = body->content_type;
   res.set_chunked_content_provider(type, [body = std::move(body), piece = std::string()](std::size_t, httplib::DataSink& sink) mutable {
     piece.clear();
-    if (!body->next_piece(piece)) {
-      sink.done();
-      return true;
+    try {
+      if (!body->next_piece(piece)) {
+        sink.done();
+        return true;
+      }
+    } catch (const std::exception& e) {
+      // the status line has gone out: all that is left is to cut the response short
+      log_event(spdlog::level::err, "internal_inconsistency", {{"where", "streamed body"}, {"what", e.what()}});
+      return false;
     }
     return sink.write(piece.data(), piece.size());
   });
