@@ -24,6 +24,29 @@ JobRequest stored_request(const JobRecord& record, const RequestLimits& limits) 
 
 }  // namespace
 
+JobOutcome guarded_outcome(const std::function<void(JobOutcome&)>& work) {
+  JobOutcome out;
+  try {
+    work(out);
+  } catch (const ApiError& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("the stored request is not valid on this server: ") + e.what();
+  } catch (const io::DocumentError& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("invalid request: ") + e.what();
+  } catch (const std::invalid_argument& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("invalid request: ") + e.what();
+  } catch (const std::exception& e) {
+    out.status = JobStatus::kFailed;
+    out.error = std::string("internal error: ") + e.what();
+  } catch (...) {
+    out.status = JobStatus::kFailed;
+    out.error = "internal error";
+  }
+  return out;
+}
+
 RequestLimits worker_limits() {
   RequestLimits l;
   l.max_time_limit_s = 86400;
@@ -46,8 +69,7 @@ double job_time_budget_s(const JobRecord& record, const RequestLimits& limits, d
 
 JobOutcome execute_job(const JobRecord& record, const RequestLimits& limits, const ProgressCallback& progress,
                        CancelToken* cancel) {
-  JobOutcome out;
-  try {
+  return guarded_outcome([&](JobOutcome& out) {
     const JobRequest request = stored_request(record, limits);
     json doc;
     if (record.kind == JobKind::kSweep) {
@@ -65,23 +87,7 @@ JobOutcome execute_job(const JobRecord& record, const RequestLimits& limits, con
     }
     out.result_document = doc.dump(-1, ' ', false, json::error_handler_t::replace);
     out.summary = result_summary(doc, record.kind == JobKind::kSweep ? JobKind::kSweep : JobKind::kOptimize);
-  } catch (const ApiError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("the stored request is not valid on this server: ") + e.what();
-  } catch (const io::DocumentError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("invalid request: ") + e.what();
-  } catch (const std::invalid_argument& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("invalid request: ") + e.what();
-  } catch (const std::exception& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("internal error: ") + e.what();
-  } catch (...) {
-    out.status = JobStatus::kFailed;
-    out.error = "internal error";
-  }
-  return out;
+  });
 }
 
 }  // namespace gaitsynth::server

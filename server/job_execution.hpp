@@ -3,6 +3,7 @@
 // job gives the same document wherever it runs.
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -23,6 +24,11 @@ struct JobOutcome {
 // Seconds the job may run before a watchdog stops it: its time limit per optimization (a sweep
 // runs up to two per speed) plus `margin_s`. Throws like job_request_from_json.
 double job_time_budget_s(const JobRecord& record, const RequestLimits& limits, double margin_s);
+
+// Runs `work` on an outcome that starts as succeeded; whatever it throws becomes a failed outcome
+// whose error says which kind of failure it was (a stored request this server no longer accepts, a
+// bad document, an internal error). Every kind of job runs through it, so none can throw.
+JobOutcome guarded_outcome(const std::function<void(JobOutcome&)>& work);
 
 // Runs the job to its end (or until `cancel` fires). Never throws: a bad stored request or an
 // engine error is a failed outcome with the reason.

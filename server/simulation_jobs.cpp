@@ -189,14 +189,13 @@ json simulation_summary(const json& doc) {
 
 JobOutcome execute_simulation(const JobRecord& record, Storage& storage, const RequestLimits& limits,
                               const SimulationProgressCallback& progress, CancelToken* cancel) {
-  JobOutcome out;
-  try {
+  return guarded_outcome([&](JobOutcome& out) {
     const std::string source_id = record.request.value(kSourceField, "");
     const auto stored = storage.result(source_id);
     if (!stored) {
       out.status = JobStatus::kFailed;
       out.error = "the simulated job " + source_id + " was deleted (or has no result) before the simulation ran";
-      return out;
+      return;
     }
     const json source = gait_document(json::parse(stored->document), point_of(record.request));
     const io::StoredGait gait = gait_of_document(source);
@@ -216,20 +215,7 @@ JobOutcome execute_simulation(const JobRecord& record, Storage& storage, const R
     doc["gait"] = source;
     out.result_document = doc.dump(-1, ' ', false, json::error_handler_t::replace);
     out.summary = simulation_summary(doc);
-  } catch (const ApiError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("the stored request is not valid on this server: ") + e.what();
-  } catch (const io::DocumentError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("invalid request: ") + e.what();
-  } catch (const std::exception& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("internal error: ") + e.what();
-  } catch (...) {
-    out.status = JobStatus::kFailed;
-    out.error = "internal error";
-  }
-  return out;
+  });
 }
 
 void add_simulation_links(json& links, const JobRecord& job, bool images) {

@@ -56,29 +56,12 @@ json run_study_cell(Storage& storage, const JobRecord& record, const JobRequest&
 
 JobOutcome execute_study_cell(Storage& storage, const JobRecord& record, const RequestLimits& limits,
                               const ProgressCallback& progress, CancelToken* cancel) {
-  JobOutcome out;
-  try {
+  return guarded_outcome([&](JobOutcome& out) {
     const JobRequest request = job_request_from_json(record.request, JobKind::kStudyCell, limits);
     const json doc = run_study_cell(storage, record, request, progress, cancel);
     out.result_document = doc.dump(-1, ' ', false, json::error_handler_t::replace);
     out.summary = result_summary(doc, JobKind::kStudyCell);
-  } catch (const ApiError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("the stored request is not valid on this server: ") + e.what();
-  } catch (const io::DocumentError& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("invalid request: ") + e.what();
-  } catch (const std::invalid_argument& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("invalid request: ") + e.what();
-  } catch (const std::exception& e) {
-    out.status = JobStatus::kFailed;
-    out.error = std::string("internal error: ") + e.what();
-  } catch (...) {
-    out.status = JobStatus::kFailed;
-    out.error = "internal error";
-  }
-  return out;
+  });
 }
 
 io::StudyCellRow cell_row(const json& spec, const StudyCellJob& cell) {
