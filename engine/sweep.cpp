@@ -7,6 +7,7 @@
 #include <string>
 #include <thread>
 
+#include "engine/decimal.hpp"
 #include "engine/optimizer.hpp"
 
 namespace gaitsynth {
@@ -37,9 +38,7 @@ std::vector<double> speed_grid(double from, double to, double step) {
   for (long i = 0;; ++i) {
     const double v = from + static_cast<double>(i) * step;
     if (v > to + slack) break;
-    char text[32];
-    std::snprintf(text, sizeof text, "%.12g", v);
-    out.push_back(std::stod(text));
+    out.push_back(rounded_to_digits(v, 12));
   }
   return out;
 }

@@ -22,11 +22,7 @@ using json = nlohmann::json;
 
 namespace {
 
-std::string key_number(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string key_number(double v) { return io::exact_number_text(v); }
 
 CachedBody body_of(std::string bytes, const char* content_type) {
   CachedBody b;

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "engine/decimal.hpp"
+
 namespace gaitsynth::server {
 
 void ConvergenceHistory::add(const Progress& p) {
@@ -27,9 +29,7 @@ nlohmann::json ConvergenceHistory::to_json() const {
   // six significant digits: what a chart needs, a third of the text of a full double
   const auto number = [](double v) {
     if (!std::isfinite(v)) return nlohmann::json(nullptr);
-    char text[32];
-    std::snprintf(text, sizeof text, "%.6g", v);
-    return nlohmann::json(std::strtod(text, nullptr));
+    return nlohmann::json(rounded_to_digits(v, 6));
   };
   nlohmann::json out = nlohmann::json::array();
   for (const Point& q : points_) out.push_back({q.evaluations, number(q.criterion), number(q.max_violation), q.level});

@@ -577,4 +577,10 @@ std::string number_text(double v) {
   return buf;
 }
 
+std::string exact_number_text(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 }  // namespace gaitsynth::io

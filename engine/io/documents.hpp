@@ -109,6 +109,8 @@ json sweep_to_json(bool coulomb_friction, const std::vector<json>& result_docume
 
 // A number as messages and tables print it: 10 significant digits, no trailing zeros.
 std::string number_text(double v);
+// Every digit a double needs to read back as itself (17 significant): URDF values, cache keys.
+std::string exact_number_text(double v);
 
 // Number helpers with path-naming errors, shared by the server's request parsing.
 double require_number(const json& doc, const std::string& path, double min, double max, const char* unit = "");

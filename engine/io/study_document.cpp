@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "engine/decimal.hpp"
 #include "engine/io/documents.hpp"
 
 namespace gaitsynth::io {
@@ -47,11 +48,7 @@ std::vector<std::string> path_tokens(const std::string& path) {
   return out;
 }
 
-double rounded12(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.12g", v);
-  return std::stod(text);
-}
+double rounded12(double v) { return rounded_to_digits(v, 12); }
 
 // An array of numbers, or {from, to, steps}; problems go to `problems` under `where`.
 std::vector<double> read_values(const json& holder, const std::string& where, const StudyLimits& limits,

@@ -19,6 +19,8 @@
 #include <tinyxml.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "engine/io/documents.hpp"
+
 namespace gaitsynth::io {
 
 namespace {
@@ -37,17 +39,8 @@ constexpr double kTolerance = 1e-9;
 
 std::string named(const std::string& name) { return "'" + name + "'"; }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
-std::string exact(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string num(double v) { return number_text(v); }
+std::string exact(double v) { return exact_number_text(v); }
 
 std::string vec_text(const Vec3& v) { return "(" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + ")"; }
 
