@@ -9,6 +9,7 @@
 
 #include "engine/io/documents.hpp"
 #include "engine/io/trajectory_text.hpp"
+#include "server/artifact_bodies.hpp"
 #include "server/http_util.hpp"
 #include "server/log.hpp"
 
@@ -23,14 +24,6 @@ using json = nlohmann::json;
 namespace {
 
 std::string key_number(double v) { return io::exact_number_text(v); }
-
-CachedBody body_of(std::string bytes, const char* content_type) {
-  CachedBody b;
-  b.etag = strong_etag(bytes);
-  b.body = std::move(bytes);
-  b.content_type = content_type;
-  return b;
-}
 
 // The job's stored result document, or why there is none.
 StoredResult require_result(Storage& storage, const JobRecord& job) {
@@ -75,12 +68,6 @@ io::StoredGait gait_of(const json& doc, const JobRecord& job, const std::optiona
   return gait;
 }
 
-json parse_stored(const StoredResult& stored) {
-  json doc = json::parse(stored.document, nullptr, false);
-  if (doc.is_discarded() || !doc.is_object()) throw ApiError(500, "stored_result_invalid", "the stored result is not JSON");
-  return doc;
-}
-
 double thread_cpu_s() {
   timespec ts{};
   ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -99,35 +86,8 @@ Trajectory sample(const io::StoredGait& gait, int half_steps, double dt, const R
 }
 
 #ifdef GAITSYNTH_HAS_RENDER
-render::RenderOptions render_options(const io::StoredGait& gait, const ImageQuery& q) {
-  render::RenderOptions o;
-  o.width = q.width;
-  o.height = q.height;
-  try {
-    render::validate(o);
-  } catch (const render::FieldError& e) {
-    throw bad_field(e.field(), e.what());
-  }
-  return o;
-}
-
-// Runs a render call. Its validation errors about what the request chose (image size, frame,
-// plot name, how many frames) are 400s naming the field; any other means the server's own
-// documents failed the renderer's checks (a trajectory the server sampled, a stored result):
-// an internal inconsistency, never the client's fault, so 500 with a log line.
-template <class F>
-std::string rendered(F&& draw) {
-  try {
-    const std::vector<std::uint8_t> bytes = draw();
-    return std::string(bytes.begin(), bytes.end());
-  } catch (const render::FieldError& e) {
-    static const std::set<std::string> kRequestFields = {"width", "height", "frame", "frames", "plot", "half_steps", "dt"};
-    if (kRequestFields.count(e.field())) throw bad_field(e.field(), e.what());
-    log_event(spdlog::level::err, "internal_inconsistency", {{"where", "render"}, {"field", e.field()}, {"what", e.what()}});
-    throw ApiError(500, "internal_inconsistency",
-                   "the server's own data failed the renderer's checks; this is a bug of the server, not of the request");
-  }
-}
+// what a gait's images may be refused for
+const std::set<std::string> kGaitImageFields = {"width", "height", "frame", "frames", "plot", "half_steps", "dt"};
 #endif
 
 [[maybe_unused]] [[noreturn]] void no_render() {
@@ -214,7 +174,7 @@ ArtifactBody Artifacts::trajectory(const JobRecord& job, const TrajectoryQuery& 
                           key_number(q.dt) + (q.csv ? "/csv" : "/json");
   if (auto hit = cache_.get(key)) return hit;
   const StoredResult stored = require_result(storage_, job);
-  const json doc = parse_stored(stored);
+  const json doc = parse_stored(stored.document);
   const io::StoredGait gait = gait_of(doc, job, q.point);
   const double samples = expected_samples(q.half_steps, q.dt, gait.result.ss_duration + gait.result.ds_duration);
   const char* content_type = q.csv ? "text/csv; charset=utf-8" : "application/json";
@@ -272,12 +232,12 @@ std::shared_ptr<const CachedBody> Artifacts::animation(const JobRecord& job, con
   const std::string key = job.id + "/animation/" + point_key(q.point) + "/" + std::to_string(q.width) + "x" +
                           std::to_string(q.height) + "/" + std::to_string(q.half_steps) + "/" + key_number(q.dt);
   if (auto hit = cache_.get(key)) return hit;
-  const json doc = parse_stored(require_result(storage_, job));
+  const json doc = parse_stored(require_result(storage_, job).document);
   const io::StoredGait gait = gait_of(doc, job, q.point);
-  const render::RenderOptions options = render_options(gait, q);
+  const render::RenderOptions options = image_options(q);
   return cache_.get_or_compute(key, [&] {
     const json traj = io::trajectory_to_json(sample(gait, q.half_steps, q.dt, config_.limits), gait.request.robot);
-    return body_of(renders_.run([&] { return rendered([&] { return render::render_gif(traj, options); }); }),
+    return body_of(renders_.run([&] { return rendered([&] { return render::render_gif(traj, options); }, kGaitImageFields); }),
                    "image/gif");
   });
 #else
@@ -292,9 +252,9 @@ std::shared_ptr<const CachedBody> Artifacts::frame(const JobRecord& job, int ind
                           std::to_string(q.width) + "x" + std::to_string(q.height) + "/" + std::to_string(q.half_steps) +
                           "/" + key_number(q.dt);
   if (auto hit = cache_.get(key)) return hit;
-  const json doc = parse_stored(require_result(storage_, job));
+  const json doc = parse_stored(require_result(storage_, job).document);
   const io::StoredGait gait = gait_of(doc, job, q.point);
-  const render::RenderOptions options = render_options(gait, q);
+  const render::RenderOptions options = image_options(q);
   const Trajectory sampled = sample(gait, q.half_steps, q.dt, config_.limits);
   if (index < 0 || static_cast<std::size_t>(index) >= sampled.samples.size())
     throw not_found("frame " + std::to_string(index) + " does not exist; this trajectory has " +
@@ -303,7 +263,7 @@ std::shared_ptr<const CachedBody> Artifacts::frame(const JobRecord& job, int ind
   return cache_.get_or_compute(key, [&] {
     const json traj = io::trajectory_to_json(sampled, gait.request.robot);
     return body_of(renders_.run([&] {
-                     return rendered([&] { return render::render_frame_png(traj, static_cast<std::size_t>(index), options); });
+                     return rendered([&] { return render::render_frame_png(traj, static_cast<std::size_t>(index), options); }, kGaitImageFields);
                    }),
                    "image/png");
   });
@@ -327,7 +287,7 @@ std::shared_ptr<const CachedBody> Artifacts::plot(const JobRecord& job, const st
   const std::string key = job.id + "/plot/" + name + "/" + point_key(q.point) + "/" + std::to_string(q.width) + "x" +
                           std::to_string(q.height) + "/" + std::to_string(q.half_steps) + "/" + key_number(q.dt);
   if (auto hit = cache_.get(key)) return hit;
-  const json doc = parse_stored(require_result(storage_, job));
+  const json doc = parse_stored(require_result(storage_, job).document);
   if (sweep_plot) {
     render::RenderOptions options;
     options.width = q.width;
@@ -338,15 +298,15 @@ std::shared_ptr<const CachedBody> Artifacts::plot(const JobRecord& job, const st
       throw bad_field(e.field(), e.what());
     }
     return cache_.get_or_compute(key, [&] {
-      return body_of(renders_.run([&] { return rendered([&] { return render::render_plot_png(name, doc, options); }); }),
+      return body_of(renders_.run([&] { return rendered([&] { return render::render_plot_png(name, doc, options); }, kGaitImageFields); }),
                      "image/png");
     });
   }
   const io::StoredGait gait = gait_of(doc, job, q.point);
-  const render::RenderOptions options = render_options(gait, q);
+  const render::RenderOptions options = image_options(q);
   return cache_.get_or_compute(key, [&] {
     const json traj = io::trajectory_to_json(sample(gait, q.half_steps, q.dt, config_.limits), gait.request.robot);
-    return body_of(renders_.run([&] { return rendered([&] { return render::render_plot_png(name, traj, options); }); }),
+    return body_of(renders_.run([&] { return rendered([&] { return render::render_plot_png(name, traj, options); }, kGaitImageFields); }),
                    "image/png");
   });
 #else

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "engine/io/virtual_constraints_io.hpp"
+#include "server/artifact_bodies.hpp"
 #include "server/artifacts.hpp"
 #include "server/http_util.hpp"
 #include "server/log.hpp"
@@ -24,20 +25,6 @@ using json = nlohmann::json;
 namespace {
 
 constexpr const char* kMjcfContentType = "application/xml; charset=utf-8";
-
-CachedBody bytes_body(std::string bytes, const char* content_type) {
-  CachedBody b;
-  b.etag = strong_etag(bytes);
-  b.body = std::move(bytes);
-  b.content_type = content_type;
-  return b;
-}
-
-json parse_body(const CachedBody& stored) {
-  json doc = json::parse(stored.body, nullptr, false);
-  if (doc.is_discarded() || !doc.is_object()) throw ApiError(500, "stored_result_invalid", "the stored result is not JSON");
-  return doc;
-}
 
 void require_simulation(const JobRecord& job, const std::string& what) {
   if (job.kind != JobKind::kSimulation)
@@ -74,7 +61,7 @@ json planned_trajectory(const json& simulation, const io::StoredGait& gait) {
 std::shared_ptr<const CachedBody> mjcf_body(const Robot& robot, const Limits& limits, const sim::MjcfOptions& options = {},
                                             const sim::PlantVariation& variation = {}) {
   try {
-    return std::make_shared<const CachedBody>(bytes_body(sim::robot_mjcf(robot, limits, options, variation), kMjcfContentType));
+    return std::make_shared<const CachedBody>(body_of(sim::robot_mjcf(robot, limits, options, variation), kMjcfContentType));
   } catch (const std::invalid_argument& e) {
     // the robot was validated at submission: MuJoCo refusing it is the server's inconsistency
     log_event(spdlog::level::err, "internal_inconsistency", {{"where", "mjcf"}, {"what", e.what()}});
@@ -83,31 +70,8 @@ std::shared_ptr<const CachedBody> mjcf_body(const Robot& robot, const Limits& li
 }
 
 #ifdef GAITSYNTH_HAS_RENDER
-template <class F>
-std::string drawn(F&& draw) {
-  try {
-    const std::vector<std::uint8_t> bytes = draw();
-    return std::string(bytes.begin(), bytes.end());
-  } catch (const render::FieldError& e) {
-    static const std::set<std::string> kRequestFields = {"width", "height"};
-    if (kRequestFields.count(e.field())) throw bad_field(e.field(), e.what());
-    log_event(spdlog::level::err, "internal_inconsistency", {{"where", "render"}, {"field", e.field()}, {"what", e.what()}});
-    throw ApiError(500, "internal_inconsistency",
-                   "the server's own data failed the renderer's checks; this is a bug of the server, not of the request");
-  }
-}
-
-render::RenderOptions simulation_render_options(const ImageQuery& q) {
-  render::RenderOptions o;
-  o.width = q.width;
-  o.height = q.height;
-  try {
-    render::validate(o);
-  } catch (const render::FieldError& e) {
-    throw bad_field(e.field(), e.what());
-  }
-  return o;
-}
+// what a simulation's images may be refused for
+const std::set<std::string> kSimulationImageFields = {"width", "height"};
 #endif
 
 }  // namespace
@@ -124,13 +88,13 @@ std::shared_ptr<const CachedBody> Artifacts::simulation_animation(const JobRecor
 #ifdef GAITSYNTH_HAS_RENDER
   const std::string key = job.id + "/simulation-animation/" + std::to_string(q.width) + "x" + std::to_string(q.height);
   if (auto hit = cache_.get(key)) return hit;
-  const render::RenderOptions options = simulation_render_options(q);
-  const json doc = parse_body(*result(job));
+  const render::RenderOptions options = image_options(q);
+  const json doc = parse_stored(result(job)->body);
   require_samples(job, doc);
   const io::StoredGait gait = simulated_gait(doc);
   return cache_.get_or_compute(key, [&] {
     const json plan = planned_trajectory(doc, gait);
-    return bytes_body(renders_.run([&] { return drawn([&] { return render::render_simulation_gif(doc, plan, options); }); }),
+    return body_of(renders_.run([&] { return rendered([&] { return render::render_simulation_gif(doc, plan, options); }, kSimulationImageFields); }),
                       "image/gif");
   });
 #else
@@ -152,14 +116,14 @@ std::shared_ptr<const CachedBody> Artifacts::simulation_plot(const JobRecord& jo
 #ifdef GAITSYNTH_HAS_RENDER
   const std::string key = job.id + "/simulation-plot/" + name + "/" + std::to_string(q.width) + "x" + std::to_string(q.height);
   if (auto hit = cache_.get(key)) return hit;
-  const render::RenderOptions options = simulation_render_options(q);
-  const json doc = parse_body(*result(job));
+  const render::RenderOptions options = image_options(q);
+  const json doc = parse_stored(result(job)->body);
   require_samples(job, doc);
   const io::StoredGait gait = simulated_gait(doc);
   return cache_.get_or_compute(key, [&] {
     const json plan = planned_trajectory(doc, gait);
-    return bytes_body(
-        renders_.run([&] { return drawn([&] { return render::render_simulation_plot_png(name, doc, plan, options); }); }),
+    return body_of(
+        renders_.run([&] { return rendered([&] { return render::render_simulation_plot_png(name, doc, plan, options); }, kSimulationImageFields); }),
         "image/png");
   });
 #else
@@ -174,7 +138,7 @@ std::shared_ptr<const CachedBody> Artifacts::virtual_constraints(const JobRecord
                                       "speed as a job (POST /v1/jobs)");
   const std::string key = job.id + "/virtual-constraints";
   if (auto hit = cache_.get(key)) return hit;
-  const json doc = parse_body(*result(job));  // 409 until the job has succeeded
+  const json doc = parse_stored(result(job)->body);  // 409 until the job has succeeded
   io::StoredGait gait;
   if (job.kind == JobKind::kSimulation) {
     gait = simulated_gait(doc);
@@ -189,7 +153,7 @@ std::shared_ptr<const CachedBody> Artifacts::virtual_constraints(const JobRecord
     throw ApiError(409, "undefined_gait", "the gait of job " + job.id + " is undefined (no half step exists there)");
   return cache_.get_or_compute(key, [&] {
     const json vc = io::virtual_constraints_to_json(io::virtual_constraints_of(gait));
-    return bytes_body(vc.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+    return body_of(vc.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
   });
 }
 
