@@ -79,8 +79,14 @@ BENCHMARK(BM_EvaluateGaitGradient)->Unit(benchmark::kMicrosecond);
 void BM_Optimize(benchmark::State& state) {
   const OptimizeRequest r = rabbit_request(0.3);
   bool feasible = true;
-  for (auto _ : state) feasible = feasible && optimize(r).feasible;
+  long evaluations = 0;
+  for (auto _ : state) {
+    const OptimizeResult result = optimize(r);
+    feasible = feasible && result.feasible;
+    evaluations = result.evaluations;
+  }
   state.counters["feasible"] = feasible;
+  state.counters["evaluations"] = static_cast<double>(evaluations);
 }
 BENCHMARK(BM_Optimize)->Unit(benchmark::kMillisecond)->Iterations(3);
 
@@ -88,8 +94,14 @@ void BM_OptimizeWarm(benchmark::State& state) {
   OptimizeRequest r = rabbit_request(0.3);
   r.warm_start = optimum_at(0.25).parameters;
   bool feasible = true;
-  for (auto _ : state) feasible = feasible && optimize(r).feasible;
+  long evaluations = 0;
+  for (auto _ : state) {
+    const OptimizeResult result = optimize(r);
+    feasible = feasible && result.feasible;
+    evaluations = result.evaluations;
+  }
   state.counters["feasible"] = feasible;
+  state.counters["evaluations"] = static_cast<double>(evaluations);
 }
 BENCHMARK(BM_OptimizeWarm)->Unit(benchmark::kMillisecond)->Iterations(5);
 

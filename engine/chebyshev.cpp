@@ -1,8 +1,11 @@
 #include "engine/chebyshev.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
+#include <vector>
 
 namespace gaitsynth {
 
@@ -30,6 +33,27 @@ ChebyshevRule::ChebyshevRule(int intervals) : n_(intervals) {
     for (int k = 0; k < m; ++k) q_(k, col) = chebyshev_series(integral, x_[k]);
   }
   w_ = -q_.row(n_).transpose();  // ∫_{+1}^{-1} f = -∫_{-1}^{1} f
+}
+
+std::shared_ptr<const ChebyshevRule> ChebyshevRule::shared(int intervals) {
+  static std::mutex mutex;
+  static std::vector<std::shared_ptr<const ChebyshevRule>> recent;  // most recent last
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    const auto it = std::find_if(recent.begin(), recent.end(), [&](const auto& r) { return r->intervals() == intervals; });
+    if (it != recent.end()) {
+      std::shared_ptr<const ChebyshevRule> rule = *it;
+      recent.erase(it);
+      recent.push_back(rule);
+      return rule;
+    }
+  }
+  // built outside the lock: two threads asking for a new grid at once may both build it
+  auto rule = std::make_shared<const ChebyshevRule>(intervals);
+  const std::lock_guard<std::mutex> lock(mutex);
+  recent.push_back(rule);
+  if (static_cast<int>(recent.size()) > kSharedRules) recent.erase(recent.begin());
+  return rule;
 }
 
 double chebyshev_series(const Eigen::VectorXd& c, double x) {

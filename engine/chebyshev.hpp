@@ -3,6 +3,8 @@
 // these matrices it is one matrix-vector product, spectrally accurate for smooth integrands.
 #pragma once
 
+#include <memory>
+
 #include <Eigen/Dense>
 
 namespace gaitsynth {
@@ -10,6 +12,11 @@ namespace gaitsynth {
 class ChebyshevRule {
  public:
   explicit ChebyshevRule(int intervals);  // N intervals, N + 1 nodes; node 0 is x = +1
+  // The rule of N intervals, built once and shared: building the matrices of the verification grid
+  // (128 intervals) takes milliseconds, as long as a warm-started optimization. The most recently
+  // asked rules are kept (kSharedRules of them), the others while an evaluator holds them.
+  static std::shared_ptr<const ChebyshevRule> shared(int intervals);
+  static constexpr int kSharedRules = 16;
 
   int intervals() const { return n_; }
   int nodes() const { return n_ + 1; }

@@ -57,6 +57,22 @@ struct GaitEvaluator::Work {
   const GaitEvaluator& ev;
   NodeBuffers<S>& buf;
   Evaluation& out;
+  bool gauss_newton = false;  // also the residuals of C_Γ and their 2 JᵀJ (S = AD only)
+  int residual = 0;
+
+  // The node's four squared torques enter C_Γ with the factor c (weight · dt/dx / d).
+  void add_residuals(const Vec4<S>& tau_motor, const S& c) {
+    if constexpr (!std::is_same_v<S, double>) {
+      if (!gauss_newton) return;
+      using std::sqrt;
+      const S root = sqrt(c);
+      for (int j = 0; j < 4; ++j) {
+        const S r = root * tau_motor[j];
+        out.residuals[residual++] = r.value();
+        out.gauss_newton.noalias() += 2.0 * r.derivatives() * r.derivatives().transpose();
+      }
+    }
+  }
 
   static Parameters values_of(const Eigen::Matrix<S, kParameterCount, 1>& p) {
     Parameters v;
@@ -187,7 +203,7 @@ struct GaitEvaluator::Work {
     put(ev.first_row(kDsDuration), (kMinDsDuration - p[kDoubleSupportDuration]) / 0.1);
 
     // ---- single support: geometry at the Chebyshev nodes in α --------------------------------
-    const ChebyshevRule& rs = ev.ss_rule_;
+    const ChebyshevRule& rs = *ev.ss_rule_;
     const int nss = rs.nodes();
     for (int k = 0; k < nss; ++k) {
       const double s = 0.5 * (1.0 - rs.x()[k]);
@@ -223,6 +239,7 @@ struct GaitEvaluator::Work {
       const double w = rs.weights()[k];
       ss_time += w * half / (-alpha_dot);
       ss_cost += w * half * st.tau_motor.squaredNorm() / (-alpha_dot);
+      add_residuals(st.tau_motor, w * half / (-alpha_dot) / g.d);
       if (k == nss - 1) alpha_dot_end = alpha_dot;
       if (split) smooth_cost += w * split_node(buf.ss_cross, buf.ss_sign, k, st, S(half / (-alpha_dot)));
 
@@ -259,7 +276,7 @@ struct GaitEvaluator::Work {
     }
 
     // ---- double support: Chebyshev nodes in time -----------------------------------------------
-    const ChebyshevRule& rd = ev.ds_rule_;
+    const ChebyshevRule& rd = *ev.ds_rule_;
     const int nds = rd.nodes();
     S ds_cost = S(0);
     Vec5<S> q;
@@ -272,6 +289,7 @@ struct GaitEvaluator::Work {
       put(ev.first_row(kMonotonicDs) + k, st.alpha_dot + lim.min_alpha_rate);  // (17)
       detail::ds_dynamics(m, lim, set, g.d, st);
       ds_cost += (0.5 * rd.weights()[k]) * g.T_ds * st.tau_motor.squaredNorm();
+      add_residuals(st.tau_motor, (0.5 * rd.weights()[k]) * g.T_ds / g.d);
       if (split) smooth_cost += rd.weights()[k] * split_node(buf.ds_cross, buf.ds_sign, k, st, S(0.5 * g.T_ds));
       motor_rows(nss + k, st);
       const int nf = ev.first_row(kNormalForceDs) + 2 * k;
@@ -348,15 +366,15 @@ GaitEvaluator::GaitEvaluator(const Robot& robot, const Limits& limits, const Eva
       limits_(limits),
       settings_(settings),
       model_(robot),
-      ss_rule_(settings.ss_intervals),
-      ds_rule_(settings.ds_intervals) {
+      ss_rule_(ChebyshevRule::shared(settings.ss_intervals)),
+      ds_rule_(ChebyshevRule::shared(settings.ds_intervals)) {
   if (settings.ss_intervals % 2 != 0)
     throw std::invalid_argument("ss_intervals must be even (the intermediate configuration is a node)");
   if (limits.torque_template.empty()) throw std::invalid_argument("limits.torque_template is empty");
-  const int nss = ss_rule_.nodes(), nds = ds_rule_.nodes();
+  const int nss = ss_rule_->nodes(), nds = ds_rule_->nodes();
 #define GAITSYNTH_GROUP_ROW(id, name, level, required, kind, constant, per_ss, per_ds, slack)        \
   layout_.groups.push_back({name, level, required, ConstraintKind::kind, layout_.rows,             \
-                            (constant) + (per_ss) * nss + (per_ds) * nds, slack});                 \
+                            (constant) + (per_ss) * nss + (per_ds) * nds, slack, constant, per_ss, per_ds}); \
   layout_.rows += layout_.groups.back().rows;
   GAITSYNTH_CONSTRAINT_GROUPS(GAITSYNTH_GROUP_ROW)
 #undef GAITSYNTH_GROUP_ROW
@@ -367,9 +385,11 @@ Evaluation GaitEvaluator::make_evaluation() const {
   e.g = Eigen::VectorXd::Zero(layout_.rows);
   e.jacobian.setZero(layout_.rows, kParameterCount);
   e.criterion_gradient.setZero();
+  e.residuals = Eigen::VectorXd::Zero(4 * (ss_rule_->nodes() + ds_rule_->nodes()));
+  e.gauss_newton.setZero();
   e.scratch = std::make_shared<EvaluationScratch>();
-  e.scratch->values.resize(ss_rule_.nodes(), ds_rule_.nodes());
-  e.scratch->duals.resize(ss_rule_.nodes(), ds_rule_.nodes());
+  e.scratch->values.resize(ss_rule_->nodes(), ds_rule_->nodes());
+  e.scratch->duals.resize(ss_rule_->nodes(), ds_rule_->nodes());
   return e;
 }
 
@@ -391,12 +411,24 @@ void GaitEvaluator::evaluate(const Parameters& p, Evaluation& out) const {
 }
 
 void GaitEvaluator::evaluate_with_gradient(const Parameters& p, Evaluation& out) const {
+  evaluate_dual(p, out, false);
+}
+
+void GaitEvaluator::evaluate_with_gauss_newton(const Parameters& p, Evaluation& out) const {
+  out.gauss_newton.setZero();
+  evaluate_dual(p, out, true);
+}
+
+// Forward-mode differentiation: each parameter seeds its own derivative direction.
+void GaitEvaluator::evaluate_dual(const Parameters& p, Evaluation& out, bool gauss_newton) const {
   Eigen::Matrix<AD, kParameterCount, 1> pd;
   for (int i = 0; i < kParameterCount; ++i) {
     pd[i].value() = p[i];
     pd[i].derivatives() = Eigen::Matrix<double, kParameterCount, 1>::Unit(i);
   }
-  Work<AD>{*this, out.scratch->duals, out}.run(pd);
+  Work<AD> work{*this, out.scratch->duals, out};
+  work.gauss_newton = gauss_newton;
+  work.run(pd);
   classify(layout_, out);
 }
 

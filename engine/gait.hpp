@@ -64,6 +64,8 @@ struct ConstraintGroup {
   int first_row = 0;
   int rows = 0;
   double computable_slack = 0;  // see GAITSYNTH_CONSTRAINT_GROUPS
+  // rows = constant_rows + per_ss_node·(SS nodes) + per_ds_node·(DS nodes), node-major, SS first
+  int constant_rows = 0, per_ss_node = 0, per_ds_node = 0;
 };
 
 struct ConstraintLayout {
@@ -84,6 +86,12 @@ struct Evaluation {
   // Filled by evaluate_with_gradient only.
   Eigen::Matrix<double, 1, kParameterCount> criterion_gradient;
   Eigen::Matrix<double, Eigen::Dynamic, kParameterCount, Eigen::RowMajor> jacobian;
+  // Filled by evaluate_with_gauss_newton only. C_Γ (24) is a sum of squares Σ r², r = √c·τ_m with c
+  // the node's quadrature weight times dt/dx over the step length: `residuals` are the r (node by
+  // node, SS then DS, four joints each) and `gauss_newton` is 2 JᵀJ, J = ∂r/∂p — the curvature of
+  // the criterion without the second derivatives of the torques (docs/method.md §12).
+  Eigen::VectorXd residuals;
+  ParameterMatrix gauss_newton;
   // Per-node scratch of the evaluator that made this object (opaque; shared by copies).
   std::shared_ptr<struct EvaluationScratch> scratch;
 };
@@ -143,6 +151,8 @@ class GaitEvaluator {
   Evaluation make_evaluation() const;
   void evaluate(const Parameters& p, Evaluation& out) const;
   void evaluate_with_gradient(const Parameters& p, Evaluation& out) const;
+  // evaluate_with_gradient, and the Gauss–Newton curvature of the criterion (Evaluation::gauss_newton).
+  void evaluate_with_gauss_newton(const Parameters& p, Evaluation& out) const;
 
   // Largest row of each group (the paper's "max over the interval"), for reports.
   double group_value(const ConstraintGroup& group, const Eigen::VectorXd& g) const;
@@ -150,8 +160,8 @@ class GaitEvaluator {
   // kConstraintTolerance.
   bool feasible(const Evaluation& e) const;
 
-  const ChebyshevRule& ss_rule() const { return ss_rule_; }
-  const ChebyshevRule& ds_rule() const { return ds_rule_; }
+  const ChebyshevRule& ss_rule() const { return *ss_rule_; }
+  const ChebyshevRule& ds_rule() const { return *ds_rule_; }
 
   // The constraint groups, in layout order: one enumerator per row of GAITSYNTH_CONSTRAINT_GROUPS.
   enum Group {
@@ -165,11 +175,13 @@ class GaitEvaluator {
   template <class S> struct Work;  // the templated evaluation (gait.cpp)
 
  private:
+  void evaluate_dual(const Parameters& p, Evaluation& out, bool gauss_newton) const;
+
   Robot robot_;
   Limits limits_;
   EvaluationSettings settings_;
   ModelConstants model_;
-  ChebyshevRule ss_rule_, ds_rule_;
+  std::shared_ptr<const ChebyshevRule> ss_rule_, ds_rule_;  // shared by every evaluator of that grid
   ConstraintLayout layout_;
 };
 

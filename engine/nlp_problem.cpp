@@ -31,6 +31,8 @@ NlpProblem::NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode m
       margin_(margin),
       c_scale_(criterion_scale),
       best_criterion_(std::numeric_limits<double>::infinity()) {
+  T_ = scale_.asDiagonal();
+  T_inverse_ = scale_.cwiseInverse().asDiagonal();
   for (const ConstraintGroup& g : ev.layout().groups) {
     if (mode == Mode::kReachLevels && g.level > max_level) continue;
     if (mode == Mode::kProject && !g.required_for_evaluation) continue;
@@ -42,25 +44,15 @@ NlpProblem::NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode m
       for (int r = 0; r < g.rows; ++r) defining_rows_.push_back(g.first_row + r);
   all_inequality_rows_ = inequality_rows_;
   row_margin_.assign(ev.layout().rows, margin);
+  for (const ConstraintGroup& g : ev.layout().groups)
+    if (g.kind == ConstraintKind::kEquality)
+      for (int r = 0; r < g.rows; ++r) row_margin_[g.first_row + r] = 0;
 }
 
-void NlpProblem::set_group_margins(const std::vector<double>& group_margin) {
-  const ConstraintLayout& layout = ev_.layout();
-  const ChebyshevRule& rule = ev_.ss_rule();
-  for (size_t gi = 0; gi < layout.groups.size(); ++gi) {
-    const ConstraintGroup& g = layout.groups[gi];
-    if (g.kind == ConstraintKind::kEquality) continue;
-    for (int r = 0; r < g.rows; ++r) {
-      double m = margin_ + group_margin[gi];
-      // Clearance rows next to the phase ends are exempt: foot and parabola both meet the ground
-      // there, the row is structurally zero.
-      if (static_cast<int>(gi) == GaitEvaluator::kSwingClearance) {
-        const double s = 0.5 * (1.0 - rule.x()[r + 1]);
-        if (s < 0.05 || s > 0.95) m = margin_;
-      }
-      row_margin_[g.first_row + r] = m;
-    }
-  }
+void NlpProblem::set_row_margins(const std::vector<double>& margins) {
+  for (const ConstraintGroup& g : ev_.layout().groups)
+    for (int r = g.first_row; r < g.first_row + g.rows; ++r)
+      row_margin_[r] = (g.kind == ConstraintKind::kEquality ? 0.0 : margin_) + margins[r];
 }
 
 // SLSQP's cost grows with the number of rows, and most rows (joint rates, torque template, far-off
@@ -81,15 +73,34 @@ bool NlpProblem::update_working_set(const Evaluation& e, double threshold) {
   return grew;
 }
 
+void NlpProblem::precondition(const ParameterMatrix& hessian, double floor) {
+  const ParameterMatrix S = scale_.asDiagonal();
+  ParameterMatrix M = S * hessian * S / c_scale_;
+  M = 0.5 * (M + M.transpose()).eval();
+  M.diagonal().array() += floor;
+  const Eigen::LLT<ParameterMatrix> llt(M);
+  if (llt.info() != Eigen::Success) return;  // keep the diagonal scales
+  // M = L Lᵀ; x = Lᵀ (S⁻¹ (p − origin)) has the Hessian L⁻¹ M L⁻ᵀ = I
+  const ParameterMatrix L_inverse_t = llt.matrixU().solve(ParameterMatrix::Identity());
+  T_ = S * L_inverse_t;
+  T_inverse_ = ParameterMatrix(llt.matrixU()) * scale_.cwiseInverse().asDiagonal();
+  preconditioned_ = true;
+}
+
+void NlpProblem::set_box(const Parameters& lo, const Parameters& hi) {
+  // the start (x = 0) itself stays admissible
+  box_lo_ = lo.cwiseMin(origin_);
+  box_hi_ = hi.cwiseMax(origin_);
+  have_box_ = true;
+}
+
 Parameters NlpProblem::to_p(const double* x) const {
-  Parameters p;
-  for (int i = 0; i < kParameterCount; ++i) p[i] = origin_[i] + scale_[i] * x[i];
-  return p;
+  return origin_ + T_ * Eigen::Map<const Parameters>(x);
 }
 
 std::vector<double> NlpProblem::to_x(const Parameters& p) const {
   std::vector<double> x(kParameterCount);
-  for (int i = 0; i < kParameterCount; ++i) x[i] = (p[i] - origin_[i]) / scale_[i];
+  Eigen::Map<Parameters>(x.data()) = T_inverse_ * (p - origin_);
   return x;
 }
 
@@ -108,7 +119,7 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
   if (kDebugEvaluations) {
     double worst = -1e300;
     for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + row_margin_[r]);
-    for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r]));
+    for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r] + row_margin_[r]));
     std::fprintf(stderr, "  eval %d C=%.9g viol=%.3g defined=%d\n", evaluations_, e_.criterion, worst, e_.defined);
   }
   if (mode_ == Mode::kFull && e_.defined && within_tolerance(e_) && e_.criterion < best_criterion_) {
@@ -134,8 +145,10 @@ double NlpProblem::objective(const double* x, double* grad) {
     return v;
   }
   const Evaluation& e = evaluate(x);
-  if (grad)
-    for (int i = 0; i < kParameterCount; ++i) grad[i] = e.criterion_gradient[i] * scale_[i] / c_scale_;
+  if (grad) {
+    Eigen::Map<Eigen::Matrix<double, 1, kParameterCount>> g(grad);
+    g = e.criterion_gradient * T_ / c_scale_;
+  }
   return e.criterion / c_scale_;
 }
 
@@ -145,13 +158,47 @@ void NlpProblem::constraints(const std::vector<int>& rows, bool inequality, unsi
   const Evaluation& e = evaluate(x);
   for (unsigned k = 0; k < m; ++k) {
     const int r = rows[k];
-    result[k] = e.g[r] + (inequality ? row_margin_[r] : 0.0);
-    if (grad)
-      for (int i = 0; i < kParameterCount; ++i) grad[k * kParameterCount + i] = e.jacobian(r, i) * scale_[i];
+    result[k] = e.g[r] + row_margin_[r];
+    if (grad) {
+      Eigen::Map<Eigen::Matrix<double, 1, kParameterCount>> row(grad + k * kParameterCount);
+      if (preconditioned_) row = e.jacobian.row(r) * T_;
+      else row = e.jacobian.row(r).cwiseProduct(scale_.transpose());
+    }
+  }
+}
+
+// The box lo ≤ p ≤ hi as 2·18 linear rows in x, each in the parameter's scale.
+void NlpProblem::box_rows(unsigned m, double* result, const double* x, double* grad) const {
+  const Parameters p = to_p(x);
+  for (int i = 0; i < kParameterCount; ++i) {
+    result[2 * i] = (p[i] - box_hi_[i]) / scale_[i];
+    result[2 * i + 1] = (box_lo_[i] - p[i]) / scale_[i];
+    if (grad) {
+      Eigen::Map<Eigen::Matrix<double, 1, kParameterCount>>(grad + 2 * i * kParameterCount) = T_.row(i) / scale_[i];
+      Eigen::Map<Eigen::Matrix<double, 1, kParameterCount>>(grad + (2 * i + 1) * kParameterCount) =
+          -T_.row(i) / scale_[i];
+    }
   }
 }
 
 void NlpProblem::attach(nlopt::opt& opt) {
+  if (have_box_) {
+    if (!preconditioned_) {
+      std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
+      for (int i = 0; i < kParameterCount; ++i) {
+        xlo[i] = (box_lo_[i] - origin_[i]) / scale_[i];
+        xhi[i] = (box_hi_[i] - origin_[i]) / scale_[i];
+      }
+      opt.set_lower_bounds(xlo);
+      opt.set_upper_bounds(xhi);
+    } else {
+      opt.add_inequality_mconstraint(
+          [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
+            static_cast<const NlpProblem*>(d)->box_rows(m, r, x, g);
+          },
+          this, std::vector<double>(2 * kParameterCount, kSolverInequalityTolerance));
+    }
+  }
   opt.set_min_objective(
       [](unsigned, const double* x, double* g, void* d) { return static_cast<NlpProblem*>(d)->objective(x, g); },
       this);
@@ -174,8 +221,35 @@ bool NlpProblem::within_tolerance(const Evaluation& e) const {
   for (int r : all_inequality_rows_)
     if (e.g[r] + row_margin_[r] > kSearchTolerance) return false;
   for (int r : equality_rows_)
-    if (std::abs(e.g[r]) > kSearchTolerance) return false;
+    if (std::abs(e.g[r] + row_margin_[r]) > kSearchTolerance) return false;
   return true;
+}
+
+Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
+  if (equality_rows_.empty()) return p0;
+  const int m = static_cast<int>(equality_rows_.size());
+  Evaluation e = ev_.make_evaluation();
+  ev_.evaluate_with_gradient(p0, e);
+  const bool held = e.defined && within_tolerance(e);
+  Parameters p = p0;
+  for (int step = 0; step < steps; ++step) {
+    Eigen::VectorXd h(m);
+    Eigen::MatrixXd J(m, kParameterCount);
+    for (int k = 0; k < m; ++k) {
+      const int r = equality_rows_[k];
+      h[k] = e.g[r] + row_margin_[r];
+      J.row(k) = e.jacobian.row(r).cwiseProduct(scale_.transpose());
+    }
+    if (h.cwiseAbs().maxCoeff() < 1e-13) break;
+    // least-norm step in the scaled parameters: dx = −Jᵀ (J Jᵀ)⁻¹ h
+    const Eigen::VectorXd dx = -J.transpose() * (J * J.transpose()).ldlt().solve(h);
+    p += scale_.cwiseProduct(dx);
+    ev_.evaluate_with_gradient(p, e);
+    ++evaluations_;
+    if (on_evaluation) on_evaluation(e, evaluations_);
+  }
+  if (held && !(e.defined && within_tolerance(e))) return p0;
+  return p;
 }
 
 std::optional<Parameters> NlpProblem::best_feasible() const {

@@ -1,5 +1,6 @@
-// The optimizer's NLP adapter: one NLopt problem over scaled variables x = (p − origin) / scale,
-// with an evaluation cache (objective and constraint callbacks at the same x share one evaluation),
+// The optimizer's NLP adapter: one NLopt problem over scaled variables x, p = origin + T x, where T
+// is the diagonal of parameter scales or, when a curvature estimate is given, a preconditioner that
+// makes the criterion's Hessian about the identity in x (docs/method.md §12), with an evaluation cache (objective and constraint callbacks at the same x share one evaluation),
 // the projection (31) for points where the half step cannot be computed, a working set of
 // near-active rows and the best point seen that satisfied every row.
 #pragma once
@@ -32,13 +33,22 @@ class NlpProblem {
   NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale,
              int max_level = 4);
 
-  // Per-group margins (rows ≤ −margin), learned from the dense verification: they absorb what the
-  // search grid cannot see between its nodes.
-  void set_group_margins(const std::vector<double>& group_margin);
+  // Per-row margins (rows ≤ −margin), learned from the dense verification (engine/semi_infinite.hpp):
+  // they absorb what the search grid cannot see between its nodes. An equality's margin is a signed
+  // offset (row + offset = 0).
+  void set_row_margins(const std::vector<double>& margins);
 
   // Working set: only rows above −threshold go to the solver; the others are checked after each
   // solve and added when violated. Returns whether the set grew.
   bool update_working_set(const Evaluation& e, double threshold);
+
+  // Variables preconditioned by the curvature estimate H (∂²C/∂p², e.g. Gauss–Newton): T is chosen
+  // so that Tᵀ (H / criterion_scale) T + floor·I ≈ I in the parameter scales, so SLSQP's first
+  // quasi-Newton model (the identity) is already close and its steps need not be learnt.
+  void precondition(const ParameterMatrix& hessian, double floor);
+  // The search box in p (the parameter bounds, a trust region): NLopt's bounds while T is
+  // diagonal, linear rows otherwise.
+  void set_box(const Parameters& lo, const Parameters& hi);
 
   Parameters to_p(const double* x) const;
   std::vector<double> to_x(const Parameters& p) const;
@@ -53,6 +63,12 @@ class NlpProblem {
   // Hands objective and constraints (the current working set) to `opt`.
   void attach(nlopt::opt& opt);
 
+  // Newton steps onto the equality rows (with their offsets) from p, of least norm in the scaled
+  // parameters: SLSQP may stop with the speed or the SS end rate held to its tolerance only, and
+  // those are what the trajectory's speed and velocity continuity are made of. Returns p itself if
+  // the steps would leave a row outside kSearchTolerance that held there before.
+  Parameters settle_equalities(const Parameters& p, int steps = 2);
+
   // Every row within its margin, to kSearchTolerance.
   bool within_tolerance(const Evaluation& e) const;
   // The best point seen that satisfied every row (SLSQP's last iterate need not be it).
@@ -62,6 +78,7 @@ class NlpProblem {
   const std::vector<int>& equality_rows() const { return equality_rows_; }
   int evaluations() const { return evaluations_; }
   const Parameters& scale() const { return scale_; }
+  bool preconditioned() const { return preconditioned_; }
   void set_last_defined(const Parameters& p) { last_defined_ = p, have_defined_ = true; }
 
   // Hooks set by the stage pipeline.
@@ -70,11 +87,16 @@ class NlpProblem {
 
  private:
   void check_stop() const;
+  void box_rows(unsigned m, double* result, const double* x, double* grad) const;
   void project(const Parameters& p0);
 
   const GaitEvaluator& ev_;
   Evaluation e_;
   Parameters origin_, scale_;
+  ParameterMatrix T_, T_inverse_;  // p = origin + T x
+  bool preconditioned_ = false;
+  Parameters box_lo_, box_hi_;
+  bool have_box_ = false;
   Mode mode_;
   double margin_, c_scale_;
   std::vector<double> row_margin_;

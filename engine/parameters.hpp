@@ -12,6 +12,7 @@ namespace gaitsynth {
 
 constexpr int kParameterCount = 18;
 using Parameters = Eigen::Matrix<double, kParameterCount, 1>;
+using ParameterMatrix = Eigen::Matrix<double, kParameterCount, kParameterCount>;
 
 enum ParameterIndex {
   kDoubleSupportDuration = 0,  // T_ds, s

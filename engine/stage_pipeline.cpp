@@ -1,5 +1,7 @@
 #include "engine/stage_pipeline.hpp"
 
+#include "engine/semi_infinite.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,6 +33,15 @@ constexpr double kWorkingSetThreshold = 0.3;  // scaled rows below −0.3 wait o
 // nonlinear region around the start.
 constexpr double kInitialSlope = 0.05;
 constexpr double kRefinementTrust = 1.0;  // scaled units: refinement stages only correct
+// Relative disagreement of the search grid's criterion and the verified one above which a feasible
+// result is polished on the dense grid: measured 0.24 % at 0.3 m/s (no polish), 0.7 % at 0.1 m/s
+// (where the polish takes it from 3910.7 to 3902.9 N²·m·s for 200 dense evaluations).
+constexpr double kPolishBias = 0.005;
+// A preconditioned stage that ends where the step is undefined, or with its criterion above this
+// many times its start's, is run again with the plain scales: far from an optimum (the default
+// guess on a coarse grid, a study cell) the first preconditioned steps once leapt into a region
+// where the step is defined but absurd (C_Γ 10⁸ from 1.8·10⁴); run again, the cell ended feasible.
+constexpr double kPreconditionedRiseLimit = 2.0;
 
 }  // namespace
 
@@ -59,14 +70,15 @@ EvaluationSettings StagePipeline::search_settings(double smoothing, int ss_inter
 
 // `trust` > 0 keeps every scaled variable within ±trust of the start (refinement stages).
 StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode,
-                                     int level, double trust, const std::vector<double>* group_margins) {
+                                     int level, double trust, const std::vector<double>* row_margins,
+                                     double floor) {
   const bool full = mode == NlpProblem::Mode::kFull;
   const Robot& robot = request_.robot;
   double c_scale = 0.1 * std::pow(robot.total_mass() * robot.gravity * robot.leg_length(), 2);
   bool start_defined = false;
+  Evaluation e0 = ev.make_evaluation();
   if (full) {
-    Evaluation e0 = ev.make_evaluation();
-    ev.evaluate_with_gradient(start_p, e0);
+    ev.evaluate_with_gauss_newton(start_p, e0);
     start_defined = e0.computable;
     if (e0.computable) {
       const Parameters scale = search_scale(start_p);
@@ -76,7 +88,8 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
     }
   }
   NlpProblem problem(ev, start_p, mode, full ? 0.0 : kReachLevelMargin, c_scale, level);
-  if (group_margins) problem.set_group_margins(*group_margins);
+  if (row_margins) problem.set_row_margins(*row_margins);
+  if (start_defined && floor > 0) problem.precondition(e0.gauss_newton, floor);
   if (start_defined) problem.set_last_defined(start_p);
   problem.should_stop = [this] { return stop_requested(); };
   problem.on_evaluation = [&](const Evaluation& e, int n) {
@@ -95,12 +108,11 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
 
   Parameters lo, hi;
   parameter_bounds(robot.leg_length(), lo, hi);
-  std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
-  for (int i = 0; i < kParameterCount; ++i) {
-    xlo[i] = std::min((lo[i] - start_p[i]) / problem.scale()[i], 0.0);  // the start itself stays admissible
-    xhi[i] = std::max((hi[i] - start_p[i]) / problem.scale()[i], 0.0);
-    if (trust > 0) xlo[i] = std::max(xlo[i], -trust), xhi[i] = std::min(xhi[i], trust);
+  if (trust > 0) {
+    lo = lo.cwiseMax(start_p - trust * problem.scale());
+    hi = hi.cwiseMin(start_p + trust * problem.scale());
   }
+  problem.set_box(lo, hi);
   const bool auglag = request_.solver.algorithm == Algorithm::kAuglag;
   auto make_opt = [&] {
     nlopt::opt opt(auglag ? nlopt::AUGLAG : nlopt::LD_SLSQP, kParameterCount);
@@ -111,8 +123,6 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
       local.set_maxeval(request_.solver.max_iterations);
       opt.set_local_optimizer(local);
     }
-    opt.set_lower_bounds(xlo);
-    opt.set_upper_bounds(xhi);
     problem.attach(opt);
     opt.set_maxeval(request_.solver.max_iterations);
     opt.set_xtol_rel(kStageStepTolerance);
@@ -159,10 +169,19 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
     const double last_criterion = e_last.criterion;
     const std::optional<Parameters> best = problem.best_feasible();
     if (best && (!last_ok || problem.evaluate(problem.to_x(*best).data()).criterion < last_criterion)) out.p = *best;
+    if (!out.cancelled && !out.timed_out) out.p = problem.settle_equalities(out.p);
   }
   if (out.cancelled) out.timed_out = false;
   out.converged = code != nlopt::MAXEVAL_REACHED;
   out.evaluations = problem.evaluations();
+  if (problem.preconditioned() && !out.cancelled && !out.timed_out) {
+    const Evaluation& end = problem.evaluate(problem.to_x(out.p).data());
+    if (!end.defined || !(end.criterion <= kPreconditionedRiseLimit * e0.criterion)) {
+      StageResult plain = run_stage(ev, start_p, mode, level, trust, row_margins, 0.0);
+      plain.evaluations += out.evaluations;
+      return plain;
+    }
+  }
   if (kDebugStages) {
     Evaluation e = ev.make_evaluation();
     ev.evaluate(out.p, e);
@@ -231,22 +250,46 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     p = last.p;
     if (last.cancelled || last.timed_out) return finish(p, r, last);
   }
-  // Semi-infinite constraints: what the dense, exact verification finds between the search
-  // nodes becomes a margin of that group on the search grid, and the search is resumed there.
+  Evaluation search_at_p;  // the search grid's evaluation of the point the margin rounds end at
+  // Semi-infinite constraints: what the dense, exact verification finds between two search nodes
+  // becomes a margin of the rows around it on the search grid, and the search resumes there.
   {
     const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
-    std::vector<double> group_values, group_margins(ev.layout().groups.size(), 0.0);
+    std::vector<double> group_values, row_margins(ev.layout().rows, 0.0);
+    search_at_p = ev.make_evaluation();
     for (int round = 0;; ++round) {
       verify(p, r, &group_values);
+      if (kDebugStages)
+        for (size_t g = 0; g < group_values.size(); ++g)
+          if (group_values[g] > 0)
+            std::fprintf(stderr, "  verification round %d: %s %.3g\n", round, verifier_.layout().groups[g].name.c_str(),
+                         group_values[g]);
       if (r.feasible || round == kMarginRounds) break;
-      for (size_t g = 0; g < group_values.size(); ++g)
-        if (group_values[g] > kConstraintTolerance) group_margins[g] += group_values[g] + 2 * kConstraintTolerance;
-      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &group_margins);
+      add_verification_margins(ev, verifier_, verified_.g, kConstraintTolerance, row_margins);
+      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
       r.iterations += s.evaluations;
       if (s.cancelled || s.timed_out) return finish(s.p, r, s);
       p = s.p;
       last = s;
     }
+    ev.evaluate(p, search_at_p);
+  }
+  // Accuracy: where the search grid's smoothed criterion and the dense exact one disagree by more
+  // than kPolishBias (slow gaits, whose joint rates are small against the smoothing ε), the search
+  // grid's optimum is not the dense one's: polish on the dense grid, kept if it verifies lower.
+  if (r.feasible && std::abs(search_at_p.criterion - r.criterion) > kPolishBias * r.criterion) {
+    EvaluationSettings fine = verification_settings(request_);
+    fine.friction_smoothing = kPolishSmoothing;
+    const GaitEvaluator ev(request_.robot, request_.limits, fine);
+    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    r.iterations += polish.evaluations;
+    if (polish.cancelled || polish.timed_out) return finish(p, r, last);
+    OptimizeResult candidate = r;
+    verify(polish.p, candidate);
+    if (kDebugStages)
+      std::fprintf(stderr, "  accuracy polish: %.9g -> %.9g feasible %d\n", r.criterion, candidate.criterion,
+                   candidate.feasible);
+    if (candidate.feasible && candidate.criterion < r.criterion) r = candidate, p = polish.p, last = polish;
   }
   // Fallback: the same problem on a grid twice as fine.
   if (!r.feasible) {

@@ -17,6 +17,13 @@ struct StageResult {
   bool converged = false;  // the solver's own convergence test fired (not the evaluation budget)
 };
 
+// The full problem's variables are preconditioned by the Gauss–Newton Hessian of C_Γ at each
+// stage's start (docs/method.md §12); the floor, relative to the plain parameter scales, bounds the
+// steps the first model allows along directions the criterion hardly bends (the constraints decide
+// there). Measured on the 0.1–0.8 m/s sweep: 1e-2 costs 14 % more evaluations, 1e-4 leaps out of
+// the region. 0 turns preconditioning off.
+inline constexpr double kDefaultPreconditionerFloor = 1e-3;
+
 class StagePipeline {
  public:
   StagePipeline(const OptimizeRequest& request, const ProgressCallback& progress, const CancelToken* cancel);
@@ -31,7 +38,8 @@ class StagePipeline {
 
  private:
   StageResult run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode, int level,
-                        double trust = 0, const std::vector<double>* group_margins = nullptr);
+                        double trust = 0, const std::vector<double>* row_margins = nullptr,
+                        double floor = kDefaultPreconditionerFloor);
   void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr);
   OptimizeResult finish(const Parameters& p, OptimizeResult& r, const StageResult& s);
   double remaining() const;

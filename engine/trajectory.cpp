@@ -17,7 +17,7 @@ using detail::NodeState;
 class SingleSupportClock {
  public:
   SingleSupportClock(const GaitEvaluator& ev, const detail::GaitShape<double>& g, int intervals)
-      : ev_(ev), g_(g), rule_(intervals) {
+      : ev_(ev), g_(g), rule_owner_(ChebyshevRule::shared(intervals)), rule_(*rule_owner_) {
     const ModelConstants& m = ev.model();
     const int n = rule_.nodes();
     half_ = -0.5 * g.ss_dalpha;
@@ -66,7 +66,8 @@ class SingleSupportClock {
 
   const GaitEvaluator& ev_;
   const detail::GaitShape<double>& g_;
-  ChebyshevRule rule_;
+  std::shared_ptr<const ChebyshevRule> rule_owner_;
+  const ChebyshevRule& rule_;  // *rule_owner_
   double half_ = 0, sigma_iss2_ = 0, duration_ = 0;
   Eigen::VectorXd phi_integral_, time_integral_;
 };

@@ -206,6 +206,14 @@ TEST(Allocation, NoneAcrossEvaluationsAfterTheFirstCall) {
     EXPECT_EQ(news, 0) << "operator new in evaluate_with_gradient()";
     EXPECT_EQ(mallocs, 0) << "malloc in evaluate_with_gradient()";
     if (news + mallocs > 0) allocation::Scope::print_first_stack();
+    {
+      allocation::Scope scope;
+      for (const Parameters& p : points) ev.evaluate_with_gauss_newton(p, e);
+      news = scope.news(), mallocs = scope.mallocs();
+    }
+    EXPECT_EQ(news, 0) << "operator new in evaluate_with_gauss_newton()";
+    EXPECT_EQ(mallocs, 0) << "malloc in evaluate_with_gauss_newton()";
+    if (news + mallocs > 0) allocation::Scope::print_first_stack();
   }
 }
 

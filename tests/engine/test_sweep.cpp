@@ -65,8 +65,10 @@ namespace gaitsynth {
 namespace {
 
 // Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
-// evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep measured at
-// most 559 per point from 0.15 m/s up, 2244 at 0.1 m/s, whose optimum presses f > 0 and α̇ < 0).
+// evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep with the
+// preconditioned search, docs/method.md §12, measured at most 144 per point from 0.15 m/s up with
+// Coulomb friction and 160 without; 891 and 263 at 0.1 m/s, whose optimum presses f > 0 and α̇ < 0
+// and, with friction, takes the dense polish; before preconditioning: 559 and 2244).
 void expect_every_speed_optimal_within_budget(bool coulomb) {
   OptimizeRequest base;
   base.robot = rabbit();
@@ -76,7 +78,7 @@ void expect_every_speed_optimal_within_budget(bool coulomb) {
   const std::vector<OptimizeResult> s = sweep(base, speeds, {}, nullptr, 2);
   ASSERT_EQ(s.size(), speeds.size());
   for (size_t i = 0; i < s.size(); ++i) {
-    const long budget = speeds[i] < 0.125 ? 3500 : 900;
+    const long budget = speeds[i] < 0.125 ? 1500 : 300;
     EXPECT_EQ(s[i].status, OptimizeStatus::kOptimal) << speeds[i] << ": " << io::status_name(s[i].status);
     EXPECT_LE(s[i].evaluations, budget) << speeds[i];
   }

@@ -196,7 +196,11 @@ std::vector<std::pair<std::string, json>> read_events(const ServerProcess& serve
 TEST(ServerFlow, EventsStreamProgressUntilTheEnd) {
   ServerProcess server;
   auto c = server.client();
-  const std::string id = submit(c, normal_job())["id"];
+  // several starting points: long enough (about half a second) for progress events, which are
+  // sent at most every 100 ms, to be seen by a client that subscribes after the submission
+  json job = normal_job();
+  job["solver"]["multistart"] = 8;
+  const std::string id = submit(c, job)["id"];
   const auto events = read_events(server, id);
   ASSERT_GE(events.size(), 2u);
   std::size_t progress_with_numbers = 0;

@@ -52,7 +52,7 @@ try {
   await page.waitForFunction(() => /axes\[0\]\.steps/.test(document.getElementById('study-status').textContent));
   check(true, `a bad study names its field: ${await page.textContent('#study-status')}`);
 
-  // 2 × 2 cells at 0.3 m/s, cheap solver settings through the design form's solver fields
+  // 2 × 2 cells at 0.3 m/s
   await page.fill('#study-x-from', '10');
   await page.fill('#study-x-to', '12');
   await page.fill('#study-x-steps', '2');
@@ -61,6 +61,10 @@ try {
   await page.fill('#study-y-to', '0.4');
   await page.fill('#study-y-steps', '2');
   await page.fill('#study-speeds', '0.3');
+  // seven starts a cell (the design form's solver is the study's base): a cell takes about half a
+  // second, so the grid is seen part-way through however fast one optimization is
+  await page.click('#solver-section > summary');
+  await page.fill('#f-solver-multistart', '6');
   await page.click('#study-submit');
   // live: a state with some cells finished and some not is seen before the end
   let partial = false;

@@ -1,0 +1,23 @@
+// The semi-infinite constraints (16)–(22) hold on the whole of each phase, the search sees them
+// at its Chebyshev nodes only. What the dense verification finds between two search nodes becomes a
+// margin of the two search rows around it instead of a margin of the whole group, so
+// that a peak between two nodes tightens the problem there and nowhere else (docs/method.md §12).
+#pragma once
+
+#include <vector>
+
+#include "engine/gait.hpp"
+
+namespace gaitsynth {
+
+// Adds to `row_margins` (one per row of `search`'s layout, rows ≤ −margin) what the dense, exact
+// evaluation `dense_values` shows the search grid misses: for every interval between neighbouring search nodes, the dense rows'
+// largest value in it, when above `tolerance` (above 0 for the groups that define the step), is
+// added, plus 2·tolerance, to the rows of both its ends. Constant rows map one to one. One-row equalities get the signed dense value as a
+// correction of their offset (row + offset = 0): the SS duration's quadrature of a slow gait.
+// Clearance rows next to the phase ends take none (the foot and the bound meet the ground there):
+// the nearest row inward takes theirs.
+void add_verification_margins(const GaitEvaluator& search, const GaitEvaluator& dense, const Eigen::VectorXd& dense_values, double tolerance,
+                              std::vector<double>& row_margins);
+
+}  // namespace gaitsynth
