@@ -23,16 +23,10 @@
 #include "server/job.hpp"
 #include "server/job_execution.hpp"
 #include "server/requests.hpp"
+#include "server/simulation_settings.hpp"
 #include "server/storage.hpp"
 
-namespace gaitsynth::sim {
-struct SimulationSettings;
-}
-
 namespace gaitsynth::server {
-
-// Physics steps of one simulation at most (max_time / timestep): about 10 s of CPU.
-inline constexpr double kMaxSimulationPhysicsSteps = 1e6;
 
 // The gait of `source` (a job record with live status), point k of it for a sweep: 404 when its
 // result is gone, 409 when it is not a succeeded optimize job or sweep with a defined gait there,
@@ -45,10 +39,6 @@ io::StoredGait simulation_source_gait(const JobRecord& source, Storage& storage,
 // steps need (four times the plan's duration, at least 60 s), capped by the limit. Throws ApiError.
 JobRequest parse_simulation_request(std::string_view body, const JobRecord& source, Storage& storage,
                                     const RequestLimits& limits);
-
-// The settings of a stored simulation request (its `source_job` set aside). Throws ApiError.
-sim::SimulationSettings stored_simulation_settings(const nlohmann::json& request, const RequestLimits& limits,
-                                                   double half_step_duration);
 
 // Wall-clock seconds a simulation job may take (its physics steps at a pessimistic cost), before
 // any deadline margin.

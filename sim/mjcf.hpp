@@ -46,8 +46,10 @@ struct PlantVariation {
 struct MjcfOptions {
   double timestep = 0.001;     // s
   double foot_radius = 0.002;  // m: a point foot that barely rolls
-  // Contact time constant (≥ 2 timesteps) and the solver settings MuJoCo advises against creep.
-  double contact_timeconst = 0.004;
+  // Contact time constant: the stiffest ground the 1 ms step resolves with a margin (MuJoCo needs
+  // at least 2 timesteps; 2.5 ms at 1 ms already lets the stance foot slip), so that the stance
+  // foot sinks least (docs/simulation.md §1); and the solver settings MuJoCo advises against creep.
+  double contact_timeconst = 0.003;
   double impratio = 10;
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <numbers>
 #include <stdexcept>
@@ -24,33 +25,27 @@ void install_mujoco_handlers() {
   });
 }
 
-void check_range(double v, double lo, double hi, const char* field, const char* unit = "") {
-  if (!std::isfinite(v) || v < lo || v > hi)
-    throw io::DocumentError(field, "must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
-                                       (*unit ? std::string(" ") + unit : std::string()));
-}
-
-// Planned torques along a phase, interpolated linearly in α (SS, α decreasing) or in time (DS).
-std::array<double, 4> interpolate(const std::vector<PhaseTableRow>& rows, double key, bool by_alpha,
-                                  std::array<double, 2>* reaction2 = nullptr) {
+// The plan along a phase (α̇, motor torques, reactions), interpolated linearly in α (SS, α
+// decreasing) or in time (DS); held at the ends.
+PhaseTableRow interpolate(const std::vector<PhaseTableRow>& rows, double key, bool by_alpha) {
   auto k = [by_alpha](const PhaseTableRow& r) { return by_alpha ? -r.alpha : r.t; };  // increasing
   const double x = by_alpha ? -key : key;
-  if (x <= k(rows.front())) {
-    if (reaction2) *reaction2 = rows.front().reaction2;
-    return rows.front().motor_torque;
-  }
-  if (x >= k(rows.back())) {
-    if (reaction2) *reaction2 = rows.back().reaction2;
-    return rows.back().motor_torque;
-  }
+  if (x <= k(rows.front())) return rows.front();
+  if (x >= k(rows.back())) return rows.back();
   const auto it = std::upper_bound(rows.begin(), rows.end(), x, [&](double v, const PhaseTableRow& r) { return v < k(r); });
   const PhaseTableRow& b = *it;
   const PhaseTableRow& a = *(it - 1);
   const double w = (x - k(a)) / (k(b) - k(a));
-  std::array<double, 4> out;
-  for (int j = 0; j < 4; ++j) out[j] = a.motor_torque[j] + w * (b.motor_torque[j] - a.motor_torque[j]);
-  if (reaction2)
-    for (int i = 0; i < 2; ++i) (*reaction2)[i] = a.reaction2[i] + w * (b.reaction2[i] - a.reaction2[i]);
+  auto mix = [w](double u, double v) { return u + w * (v - u); };
+  PhaseTableRow out;
+  out.t = mix(a.t, b.t);
+  out.alpha = mix(a.alpha, b.alpha);
+  out.alpha_dot = mix(a.alpha_dot, b.alpha_dot);
+  for (int j = 0; j < 4; ++j) out.motor_torque[j] = mix(a.motor_torque[j], b.motor_torque[j]);
+  for (int i = 0; i < 2; ++i) {
+    out.reaction1[i] = mix(a.reaction1[i], b.reaction1[i]);
+    out.reaction2[i] = mix(a.reaction2[i], b.reaction2[i]);
+  }
   return out;
 }
 
@@ -78,32 +73,23 @@ double zero_dynamics_alpha_dot(const ModelConstants& m, const VirtualConstraints
   return (M * thd).sum() / (M * th_star).sum();
 }
 
-void validate(const SimulationSettings& s) {
-  if (s.half_steps < 1 || s.half_steps > 200) throw io::DocumentError("half_steps", "must be an integer in [1, 200]");
-  check_range(s.max_time, 0.01, 300, "max_time", "s");
-  check_range(s.timestep, 1e-5, 0.001, "timestep", "s");
-  check_range(s.ss_gains.kp, 0, 1e5, "gains.single_support.kp", "N m/rad");
-  check_range(s.ss_gains.kd, 0, 1e4, "gains.single_support.kd", "N m s/rad");
-  check_range(s.ds_gains.kp, 0, 1e5, "gains.double_support.kp", "N m/rad");
-  check_range(s.ds_gains.kd, 0, 1e4, "gains.double_support.kd", "N m s/rad");
-  const char* links[5] = {"mass_scale.torso", "mass_scale.a_femur", "mass_scale.b_femur", "mass_scale.a_tibia",
-                          "mass_scale.b_tibia"};
-  for (int i = 0; i < 5; ++i) check_range(s.plant.mass_scale[i], 0.1, 10, links[i]);
-  check_range(s.plant.torso_mass_add, 0, 100, "torso_mass_add", "kg");
-  if (s.plant.friction_coefficient >= 0 || !std::isfinite(s.plant.friction_coefficient))
-    check_range(s.plant.friction_coefficient, 0.01, 10, "friction");
-  check_range(s.plant.slope, -0.3, 0.3, "slope", "rad");
-  check_range(s.initial_alpha_dot_error, -5, 5, "initial_alpha_dot_error", "rad/s");
-  for (const Push& p : s.pushes) {
-    check_range(p.impulse, -500, 500, "push.impulse", "N s");
-    check_range(p.time, 0, s.max_time, "push.time", "s");
+double double_support_duration(const VirtualConstraints& vc, double alpha0, double alpha_dot0) {
+  const double T = vc.ds_duration;
+  // the plan's α̈ at both ends: α = Σ c_k τ^k, τ = t / T
+  const std::vector<double>& c = vc.ds_alpha_of_time;
+  double plan0 = 0, plan1 = 0;
+  for (size_t k = 2; k < c.size(); ++k) plan1 += k * (k - 1) * c[k] / (T * T);
+  if (c.size() > 2) plan0 = 2 * c[2] / (T * T);
+  const double delta = vc.ds_alpha_end - alpha0, v0 = alpha_dot0, v1 = vc.ds_alpha_dot_end;
+  double best = T, best_cost = 1e300;
+  for (int k = 0; k <= 750; ++k) {
+    const double t = T * (0.5 + 0.002 * k);  // from half to twice the plan's
+    const double acc0 = 6 * delta / (t * t) - (4 * v0 + 2 * v1) / t;
+    const double acc1 = -6 * delta / (t * t) + (2 * v0 + 4 * v1) / t;
+    const double cost = (acc0 - plan0) * (acc0 - plan0) + (acc1 - plan1) * (acc1 - plan1);
+    if (cost < best_cost) best_cost = cost, best = t;
   }
-  check_range(s.sample_dt, 0.001, 1, "sample_dt", "s");
-  check_range(s.speed_regulation_gain, 0, 2, "speed_regulation_gain");
-  check_range(s.min_hip_height, 0, 10, "min_hip_height", "m");
-  check_range(s.max_torso_lean, 0.01, kPi, "max_torso_lean", "rad");
-  check_range(s.max_foot_slip, 1e-4, 1, "max_foot_slip", "m");
-  check_range(s.max_ss_duration_ratio, 1, 100, "max_ss_duration_ratio");
+  return best;
 }
 
 SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& settings,
@@ -163,7 +149,8 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   bool leg1_is_a = true;  // stance leg in SS, front leg in DS
   double phase_start = 0;
   double ds_alpha0 = 0, ds_alpha_dot0 = 0, ds_step = vc.step_length;
-  double ds_target_bias = 0;  // rad/s added to the DS end velocity (speed regulation)
+  double ds_T = vc.ds_duration;  // this double support's duration
+  double ds_target_bias = 0;     // rad/s added to the DS end velocity (speed regulation)
   std::array<double, 2> ds_offset{}, ds_offset_rate{};  // front knee, front hip at touch-down
   std::array<double, 2> foot_anchor{0.0, 0.0};  // x of each foot where it last landed
   foot_anchor[1] = d->geom_xpos[3 * foot_geom[1]];
@@ -222,6 +209,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         alpha = th[0], alpha_dot = thd[0];
         ds_alpha0 = alpha;
         ds_alpha_dot0 = alpha_dot;
+        ds_T = double_support_duration(vc, alpha, alpha_dot);
         // the front leg's departure from the gait at touch-down, removed along DS (below)
         const std::array<int, 4> front = joint_slots(leg1_is_a);
         for (int k = 0; k < 2; ++k) {
@@ -232,7 +220,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
           ds_offset_rate[k] = qvel[slot_k] - dy * alpha_dot;
         }
       }
-    } else if (!in_ss && t - phase_start >= vc.ds_duration - 0.5 * dt) {
+    } else if (!in_ss && t - phase_start >= ds_T - 0.5 * dt) {
       // lift-off: the half step is complete
       const double half_step_speed = (d->qpos[kRootX] - x_last_complete) / std::max(t - t_last_complete, 1e-9);
       in_ss = true;
@@ -258,19 +246,22 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     std::array<double, 4> e{}, ed{};
     if (in_ss) {
       std::array<double, 4> dref{}, ddref{};
+      const Mat5<double> M = mass_matrix(nominal, th);
+      const PhaseTableRow plan = settings.open_loop ? interpolate(vc.ss_table, t - phase_start, false)
+                                                    : interpolate(vc.ss_table, alpha, true);
+      ff = plan.motor_torque;
       for (int j = 0; j < 4; ++j) {
         vc.ss[j].eval(alpha, reference[j], dref[j], ddref[j]);
         ref_vel[j] = dref[j] * alpha_dot;
         e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
         ed[j] = ref_vel[j] - qvel[slot[j]];
       }
-      ff = settings.open_loop ? interpolate(vc.ss_table, t - phase_start, false) : interpolate(vc.ss_table, alpha, true);
       if (!settings.open_loop) {
         // input-output linearization on the pinned chain (the controller's nominal model):
         // unknowns θ̈ (5) and joint torques (4); M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j
         Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
         Eigen::Matrix<double, 9, 1> b;
-        A.topLeftCorner<5, 5>() = mass_matrix(nominal, th);
+        A.topLeftCorner<5, 5>() = M;
         A.topRightCorner<5, 4>() = -nominal.B.transpose();
         b.head<5>() = -bias_forces(nominal, th, thd);
         for (int j = 0; j < 4; ++j) {
@@ -283,7 +274,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       }
     } else {
       // α clocked along a cubic from the measured touch-down state to the planned lift-off state
-      const double T = vc.ds_duration;
+      const double T = ds_T;
       const double tau_ds = std::clamp((t - phase_start) / T, 0.0, 1.0);
       const double p0 = ds_alpha0, m0 = ds_alpha_dot0 * T, p1 = vc.ds_alpha_end,
                    m1 = (vc.ds_alpha_dot_end + ds_target_bias) * T;
@@ -327,9 +318,10 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
         ed[j] = ref_vel[j] - qvel[slot[j]];
       }
-      ff = interpolate(vc.ds_table, t - phase_start, false);
-      std::array<double, 2> r2_plan{};
-      ff = interpolate(vc.ds_table, t - phase_start, false, &r2_plan);
+      // the plan's torques and rear reaction at the same share of the double support
+      const PhaseTableRow plan = interpolate(vc.ds_table, (t - phase_start) * vc.ds_duration / T, false);
+      ff = plan.motor_torque;
+      const std::array<double, 2>& r2_plan = plan.reaction2;
       if (!settings.open_loop && settings.ds_computed_torque) {
         // The closed chain (foot 2 at rest) leaves three degrees of freedom: α and the front leg's
         // knee and hip get the linearizing law. The biped is over-actuated: of the torques and rear
@@ -447,7 +439,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       const int stance = leg1_is_a ? 0 : 1;
       std::vector<int> supporting;
       if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting = {stance};
-      if (!in_ss && phase_t > 0.1 * vc.ds_duration && phase_t < 0.9 * vc.ds_duration) supporting = {0, 1};
+      if (!in_ss && phase_t > 0.1 * ds_T && phase_t < 0.9 * ds_T) supporting = {0, 1};
       for (int leg : supporting) {
         const double n = reaction[leg][1];
         report.min_normal_force = std::min(report.min_normal_force, n);

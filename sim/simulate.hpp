@@ -26,45 +26,9 @@
 #include "engine/io/documents.hpp"
 #include "engine/virtual_constraints.hpp"
 #include "sim/mjcf.hpp"
+#include "sim/simulation_settings.hpp"
 
 namespace gaitsynth::sim {
-
-// Single support: gains of the linearizing (computed-torque) law on the controller's nominal model,
-// the error e of every joint obeys ë + kd ė + kp e = 0 when the model is right (1/s², 1/s).
-// Double support: joint PD gains around the planned torques (N m/rad, N m s/rad).
-struct Gains {
-  double kp = 0, kd = 0;
-};
-
-struct Push {
-  double impulse = 0;  // N s, horizontal (+x forward) at the hip
-  double time = 0;     // s
-};
-
-struct SimulationSettings {
-  int half_steps = 20;
-  double max_time = 60;      // s of simulated time
-  double timestep = 0.001;   // s
-  Gains ss_gains{10000, 200};
-  Gains ds_gains{400, 40};
-  // double support by the linearizing law on α and the front leg (true) or joint PD around the
-  // planned torques (false; ds_gains then in N m/rad, N m s/rad)
-  bool ds_computed_torque = true;
-  // Event-based speed regulation: after each half step the DS lift-off α̇ target moves by this
-  // times the relative speed error of the half step (integral action; 0, the default, turns it off:
-  // measured here, it destabilized the walk at gains 0.5 and 1).
-  double speed_regulation_gain = 0;
-  PlantVariation plant;
-  double initial_alpha_dot_error = 0;  // rad/s added to the gait's initial α̇
-  std::vector<Push> pushes;
-  double sample_dt = 0.01;  // s between stored samples
-  bool open_loop = false;   // planned torques against time only (a consistency check of plan and plant)
-  // what counts as a fall
-  double min_hip_height = 0.5;   // m
-  double max_torso_lean = 0.8;   // rad from upright
-  double max_foot_slip = 0.02;   // m a supporting foot may slide
-  double max_ss_duration_ratio = 3;  // a single support this many times the plan's: stalled
-};
 
 // The α̇ of the gait's single-support zero dynamics that carries the angular momentum of the state
 // (θ, θ̇; leg 1 standing) about the stance foot. Joint torques do not change that momentum
@@ -76,8 +40,14 @@ struct SimulationSettings {
 double zero_dynamics_alpha_dot(const ModelConstants& m, const VirtualConstraints& vc, const Vec5d& th,
                                const Vec5d& thd);
 
-// Throws io::DocumentError naming the field when a setting is out of range.
-void validate(const SimulationSettings& settings);
+// The duration of a double support that starts at the touch-down state (α0, α̇0) and ends at the
+// plan's lift-off state along a cubic α(t), chosen so that the cubic's α̈ at both ends is closest
+// (least squares) to the plan's. The moment balance about the front foot (26) ties α̈ to the
+// share of the weight the rear foot carries: in the planned duration, a touch-down a few mrad
+// early and a few per cent slow asks for another α̈ profile (first higher, then lower) and so
+// moves hundreds of newtons between the feet until the rear foot unloads before its lift-off
+// (docs/simulation.md §5). On the plan it is the plan's duration.
+double double_support_duration(const VirtualConstraints& vc, double alpha0, double alpha_dot0);
 
 struct SimulationSample {
   double t = 0;

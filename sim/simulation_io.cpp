@@ -1,6 +1,7 @@
 #include "sim/simulation_io.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 namespace gaitsynth::sim {
 

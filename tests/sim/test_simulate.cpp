@@ -79,11 +79,14 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   ASSERT_EQ(r.poincare.size(), 21u);
   EXPECT_TRUE(r.poincare_settled);
   for (size_t k = 10; k < r.poincare.size(); ++k) EXPECT_NEAR(r.poincare[k], r.planned_alpha_dot, 0.1 * std::abs(r.planned_alpha_dot));
-  // step length is the plan's; the speed is faster than planned (docs/simulation.md): the measured
-  // figure is 17 % above, the bound here is 30 %
+  // step length and speed are the plan's (docs/simulation.md §5: measured −0.8 %, the bound 10 %)
   EXPECT_NEAR(r.step_length, r.planned_step_length, 0.02 * r.planned_step_length);
-  EXPECT_GT(r.average_speed, 0.9 * r.planned_speed);
-  EXPECT_LT(r.average_speed, 1.3 * r.planned_speed);
+  EXPECT_NEAR(r.average_speed, r.planned_speed, 0.1 * r.planned_speed);
+  // every single support starts on the plan's zero dynamics: the angular momentum about the new
+  // stance foot carries the plan's α̇ within 5 % (it was 2-8 % fast before the double support's
+  // duration followed the touch-down state)
+  for (size_t k = 1; k < r.poincare_zero_dynamics.size(); ++k)
+    EXPECT_NEAR(r.poincare_zero_dynamics[k], r.planned_alpha_dot, 0.05 * std::abs(r.planned_alpha_dot)) << "half step " << k;
   // joints track within a few milliradians; torques inside the template
   EXPECT_LT(r.tracking_rms, 0.01);
   EXPECT_LE(r.peak_torque, 140.0 + 1e-9);
@@ -123,6 +126,35 @@ TEST(Simulate, ZeroDynamicsAlphaDotReadsTheAngularMomentum) {
   const SimulationReport& r = nominal_walk();
   ASSERT_EQ(r.poincare_zero_dynamics.size(), r.poincare.size());
   EXPECT_NEAR(r.poincare_zero_dynamics.front(), r.planned_alpha_dot, 1e-6);
+}
+
+TEST(Simulate, DoubleSupportDurationFollowsTheTouchDownState) {
+  const GaitEvaluator evaluator(gait().request.robot, gait().request.limits, verification_settings(gait().request));
+  const VirtualConstraints vc = virtual_constraints(evaluator, gait().result.parameters);
+  const double T = vc.ds_duration;
+  // on the plan, the plan's duration (the grid holds it exactly)
+  EXPECT_NEAR(double_support_duration(vc, vc.ds_alpha_start, vc.ds_alpha_dot_start), T, 1e-9 * T);
+  // The cubic α(t) between the end states in a duration t: α̈ at both ends, against the plan's.
+  auto mismatch = [&](double a0, double ad0, double t) {
+    const double delta = vc.ds_alpha_end - a0, v1 = vc.ds_alpha_dot_end;
+    const double acc0 = 6 * delta / (t * t) - (4 * ad0 + 2 * v1) / t, acc1 = -6 * delta / (t * t) + (2 * ad0 + 4 * v1) / t;
+    const std::vector<double>& c = vc.ds_alpha_of_time;
+    double plan1 = 0;
+    for (size_t k = 2; k < c.size(); ++k) plan1 += k * (k - 1) * c[k] / (T * T);
+    return std::hypot(acc0 - 2 * c[2] / (T * T), acc1 - plan1);
+  };
+  EXPECT_LT(mismatch(vc.ds_alpha_start, vc.ds_alpha_dot_start, T), 1e-6);
+  // A touch-down 4 mrad early and 7 % slow, as measured with the planned duration: in that
+  // duration α̈ would be off the plan's by several rad/s² (hundreds of newtons moved between the
+  // feet, (26)); a longer double support keeps it closer.
+  const double a0 = vc.ds_alpha_start + 0.004, ad0 = 0.93 * vc.ds_alpha_dot_start;
+  const double t = double_support_duration(vc, a0, ad0);
+  EXPECT_GT(t, 1.05 * T);
+  EXPECT_LT(t, 1.3 * T);
+  EXPECT_GT(mismatch(a0, ad0, T), 5.0);
+  EXPECT_LT(mismatch(a0, ad0, t), 0.5 * mismatch(a0, ad0, T));
+  EXPECT_LE(mismatch(a0, ad0, t), mismatch(a0, ad0, 0.99 * t) + 1e-9);
+  EXPECT_LE(mismatch(a0, ad0, t), mismatch(a0, ad0, 1.01 * t) + 1e-9);
 }
 
 TEST(Simulate, AShrunkTorqueTemplateIsNotReportedAsWalking) {
