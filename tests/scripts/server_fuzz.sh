@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Fuzzes the server's request parsing and validation (server/requests.cpp) with libFuzzer, briefly:
+# Fuzzes the server's request parsing and validation (server/requests.cpp, and the settings of a
+# simulation request: server/simulation_settings.cpp, sim/simulation_io.cpp) with libFuzzer, briefly:
 # builds tests/scripts/server_fuzz_target.cpp with Debian's clang (-fsanitize=fuzzer,address,
 # undefined) against the parsing sources and the already built engine library, seeds it with valid
 # and invalid requests, and runs it for GAITSYNTH_FUZZ_SECONDS (default 20). A crash, a sanitizer
@@ -24,8 +25,8 @@ flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recov
        -I"$src" -I/usr/include/eigen3 -DNDEBUG)
 objects=()
 for f in tests/scripts/server_fuzz_target.cpp server/requests.cpp server/problem.cpp server/http_util.cpp \
-         engine/io/documents.cpp; do
-  o="$work/$(basename "$f" .cpp).o"
+         server/simulation_settings.cpp sim/simulation_io.cpp sim/simulation_settings.cpp engine/io/documents.cpp; do
+  o="$work/$(echo "${f%.cpp}" | tr / _).o"  # server/ and sim/ both have a simulation_settings.cpp
   # two compilers at a time: the machine is shared with the rest of the test suite
   while [ "$(jobs -rp | wc -l)" -ge 2 ]; do wait -n; done
   "$cxx" "${flags[@]}" -c "$src/$f" -o "$o" &
@@ -54,6 +55,15 @@ seed '\x03page_size=20&status=queued,running&page_token=p1a'
 seed '\x04width=640&height=480&half_steps=2'
 seed '\x05pqmyv4sfj6ue0'
 seed '\x05"abc", W/"def"'
+seed '\x06'
+seed '\x06{}'
+seed '\x06{"half_steps": 20, "push": {"impulse": 2, "time": 2.0}, "friction": 0.5, "mass_scale": {"torso": 1.1}}'
+seed '\x06{"half_steps": 6, "timestep": 0.0005, "gains": {"single_support": {"kp": 4000, "kd": 100}}, "double_support_control": "pd", "fall": {"max_foot_slip": 0.05}}'
+seed '\x06{"pushes": [{"impulse": -5, "time": 1}, {"impulse": 3, "time": 2.5}], "max_time": 30, "sample_dt": 0.005, "speed_regulation_gain": 0.5}'
+seed '\x06{"half_steps": 500, "max_time": 1e9, "timestep": 1e-6}'
+seed '\x06{"push": {"impulse": 10}, "mass_scale": {"torso": 0}, "source_job": "x", "point": 2}'
+seed '\x06{"friction": null, "slope": "up", "initial_alpha_dot_error": 1e400, "fall": {"min_hip_height": -1}}'
+seed '\x06[1, 2]'
 
 cat > "$work/dict" <<'DICT'
 "\"speed\""
@@ -75,6 +85,28 @@ cat > "$work/dict" <<'DICT'
 "\"warm_start\""
 "\"coulomb_friction\""
 "\"schema\""
+"\"half_steps\""
+"\"max_time\""
+"\"timestep\""
+"\"gains\""
+"\"single_support\""
+"\"double_support\""
+"\"kp\""
+"\"kd\""
+"\"mass_scale\""
+"\"torso_mass_add\""
+"\"friction\""
+"\"slope\""
+"\"initial_alpha_dot_error\""
+"\"push\""
+"\"pushes\""
+"\"impulse\""
+"\"time\""
+"\"sample_dt\""
+"\"speed_regulation_gain\""
+"\"double_support_control\""
+"\"fall\""
+"\"max_foot_slip\""
 "1e400"
 "-0"
 "true"

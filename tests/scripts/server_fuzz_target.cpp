@@ -1,7 +1,9 @@
 // libFuzzer target for the server's request parsing and validation (server/requests.cpp): job
-// and sweep bodies, query strings, page tokens, ids. The first byte picks what the rest is fed
+// and sweep bodies, query strings, page tokens, ids, and the settings of a simulation request
+// (server/simulation_settings.cpp, sim/simulation_io.cpp). The first byte picks what the rest is fed
 // to. Anything but an ApiError with a 4xx status escaping a parser is a bug (it would be a 500).
 // Built and run by tests/scripts/server_fuzz.sh.
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <string>
@@ -10,6 +12,8 @@
 #include "server/http_util.hpp"
 #include "server/problem.hpp"
 #include "server/requests.hpp"
+#include "server/simulation_settings.hpp"
+#include "sim/simulation_io.hpp"
 
 using namespace gaitsynth::server;
 
@@ -40,7 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const RequestLimits limits;
   const std::string_view rest(reinterpret_cast<const char*>(data + 1), size - 1);
   try {
-    switch (data[0] % 6) {
+    switch (data[0] % 7) {
       case 0: {
         const JobRequest r = parse_job_request(rest, JobKind::kOptimize, limits);
         require(r.document.is_object());
@@ -79,6 +83,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         require(if_none_match(strong_etag(rest), strong_etag(rest)));
         (void)if_none_match(rest, strong_etag(rest));
         (void)quoted_excerpt(rest);
+        break;
+      }
+      case 6: {
+        // the body of POST /v1/jobs/{id}/simulations, read as the route reads it, for a gait of
+        // 0.94 s per half step (the 0.3 m/s optimum) or, by the length's parity, of an unknown one
+        const double half_step = size % 2 ? 0.94 : std::nan("");
+        const gaitsynth::sim::SimulationSettings s =
+            stored_simulation_settings(parse_json_body(rest, limits.max_json_depth), limits, half_step);
+        require(s.half_steps >= 1 && s.half_steps <= limits.max_simulation_half_steps);
+        require(s.max_time > 0 && s.max_time <= limits.max_simulated_time_s);
+        require(s.max_time / s.timestep <= kMaxSimulationPhysicsSteps);
+        for (const gaitsynth::sim::Push& p : s.pushes) require(p.time <= s.max_time);
+        // what the report echoes must be readable back to the same settings
+        const gaitsynth::sim::SimulationSettings back =
+            gaitsynth::sim::settings_from_json(gaitsynth::sim::settings_to_json(s), gaitsynth::sim::SimulationSettings{});
+        require(back.half_steps == s.half_steps && back.max_time == s.max_time && back.pushes.size() == s.pushes.size());
         break;
       }
     }
