@@ -67,13 +67,17 @@ std::string robot_mjcf(const Robot& robot, const Limits& limits, const MjcfOptio
     // impratio keeps the stance foot from creeping (soft contacts otherwise slide).
     << "  <option timestep=\"" << num(o.timestep) << "\" gravity=\"" << num(-g * std::sin(v.slope)) << " 0 "
     << num(-g * std::cos(v.slope)) << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"" << num(o.impratio)
-    << "\" solver=\"Newton\" tolerance=\"1e-10\" iterations=\"50\"/>\n"
+    << "\" solver=\"Newton\" tolerance=\"1e-10\" iterations=\"50\" collision=\"predefined\"/>\n"
+    // Two contacts of 3 rows, 4 joint frictions and 4 joint stops at most: small buffers, so that
+    // making the data does not clear MuJoCo's default 10 MB stack at every simulation.
+    << "  <size njmax=\"64\" nconmax=\"8\" nstack=\"20000\"/>\n"
     << "  <default>\n"
     << "    <geom contype=\"0\" conaffinity=\"0\" rgba=\"0.3 0.4 0.7 1\"/>\n"
     << "    <joint type=\"hinge\" axis=\"0 -1 0\"/>\n"
     << "  </default>\n"
     << "  <worldbody>\n"
-    // Feet have contype 1 and the ground conaffinity 1 only: feet touch the ground, not each other.
+    // Feet have contype 1 and the ground conaffinity 1 only: feet touch the ground, not each other
+    // (the contacts themselves are the predefined pairs below).
     << "    <geom name=\"ground\" type=\"plane\" size=\"0 0 1\" pos=\"0 0 " << num(-r)
     << "\" contype=\"0\" conaffinity=\"1\" friction=\"" << num(mu) << " 0 0\" solref=\""
     << num(o.contact_timeconst) << " 1\" rgba=\"0.8 0.8 0.8 1\"/>\n"
@@ -115,6 +119,13 @@ std::string robot_mjcf(const Robot& robot, const Limits& limits, const MjcfOptio
   }
   x << "    </body>\n"
     << "  </worldbody>\n"
+    // The only contacts are the feet on the ground: predefined pairs, so that MuJoCo runs no
+    // broad phase over the links at every step (collision="predefined" above).
+    << "  <contact>\n";
+  for (const char* foot : {"a_foot", "b_foot"})
+    x << "    <pair geom1=\"ground\" geom2=\"" << foot << "\" condim=\"3\" friction=\"" << num(mu) << " " << num(mu)
+      << " 0.005 0.0001 0.0001\" solref=\"" << num(o.contact_timeconst) << " 1\"/>\n";
+  x << "  </contact>\n"
     << "  <actuator>\n";
   for (const char* j : {"a_hip", "a_knee", "b_hip", "b_knee"})
     x << "    <motor name=\"" << j << "\" joint=\"" << j << "\" gear=\"1\" ctrllimited=\"true\" ctrlrange=\""

@@ -110,6 +110,11 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   const VirtualConstraints vc =
       virtual_constraints(evaluator, gait.result.parameters, settings.open_loop ? settings.timestep : 0.002);
   const ModelConstants& nominal = evaluator.model();  // the controller's model: the planned robot
+  // [α; joint angles] = G θ + const, G constant (the joint angles are differences of link angles)
+  Eigen::Matrix<double, 5, 5> outputs;
+  outputs.row(0) = Vec5d::Unit(0).transpose();
+  outputs.bottomRows<4>() = nominal.B;
+  const Eigen::Matrix<double, 5, 5> outputs_inverse = outputs.inverse();
 
   MjcfOptions options;
   options.timestep = settings.timestep;
@@ -258,19 +263,21 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
       }
       if (!settings.open_loop) {
         // input-output linearization on the pinned chain (the controller's nominal model):
-        // unknowns θ̈ (5) and joint torques (4); M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j
-        Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
-        Eigen::Matrix<double, 9, 1> b;
-        A.topLeftCorner<5, 5>() = M;
-        A.topRightCorner<5, 4>() = -nominal.B.transpose();
-        b.head<5>() = -bias_forces(nominal, th, thd);
+        // M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j. The outputs give θ̈ = θ* α̈ + w (G θ̈ =
+        // [α̈; B θ̈], G constant); joint torques do not change the angular momentum about the
+        // stance foot (1ᵀ Bᵀ = 0), so 1ᵀ(M θ̈ + h) = 0 gives α̈, and τ = P (M θ̈ + h).
+        Vec5d lift, rest;
+        lift[0] = 1;
+        rest[0] = 0;
         for (int j = 0; j < 4; ++j) {
-          A.block<1, 5>(5 + j, 0) = nominal.B.row(j);
-          A(5 + j, 0) -= dref[j];
-          b[5 + j] = ddref[j] * alpha_dot * alpha_dot + gains.kp * e[j] + gains.kd * ed[j];
+          lift[1 + j] = dref[j];
+          rest[1 + j] = ddref[j] * alpha_dot * alpha_dot + gains.kp * e[j] + gains.kd * ed[j];
         }
-        const Eigen::Matrix<double, 9, 1> z = A.partialPivLu().solve(b);
-        for (int j = 0; j < 4; ++j) joint_torque[j] = z[5 + j];
+        const Vec5d h = bias_forces(nominal, th, thd);
+        const Vec5d th_star = outputs_inverse * lift, w = outputs_inverse * rest;
+        const double alpha_acc = -(M * w + h).sum() / (M * th_star).sum();
+        const Vec4<double> tau_joint = nominal.P * (M * (th_star * alpha_acc + w) + h);
+        for (int j = 0; j < 4; ++j) joint_torque[j] = tau_joint[j];
       }
     } else {
       // α clocked along a cubic from the measured touch-down state to the planned lift-off state
@@ -340,39 +347,34 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
             ddk1 * ad_ref * ad_ref + dk1 * add_ref + ck2 + gains.kp * e[kVcKnee1] + gains.kd * ed[kVcKnee1];
         const double acc_hip =
             ddh1 * ad_ref * ad_ref + dh1 * add_ref + ch2 + gains.kp * e[kVcHip1] + gains.kd * ed[kVcHip1];
-        // unknowns x = [θ̈ (5), τ (4), R2 (2)]; rows: dynamics (5), closure (2), outputs (3)
-        Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
-        Eigen::Matrix<double, 10, 1> c;
+        // The closure (2) and the outputs (3) fix θ̈; the dynamics then ask Bᵀ τ + J2ᵀ R2 = M θ̈ + h
+        // of the six torques and rear reactions y, and the one nearest the plan's y_p is
+        // y_p + Eᵀ (E Eᵀ)⁻¹ (M θ̈ + h − E y_p), E = [Bᵀ J2ᵀ].
         const Mat25<double> J2 = chain_jacobian(nominal.rho, th);
-        C.block<5, 5>(0, 0) = mass_matrix(nominal, th);
-        C.block<5, 4>(0, 5) = -nominal.B.transpose();
-        C.block<5, 2>(0, 9) = -J2.transpose();
-        c.head<5>() = -bias_forces(nominal, th, thd);
-        C.block<2, 5>(5, 0) = J2;
-        c.segment<2>(5) = -chain_bias(nominal.rho, th, thd);
-        C(7, 0) = 1;
-        c[7] = acc_alpha;
-        C.block<1, 5>(8, 0) = nominal.B.row(kVcKnee1);
-        c[8] = acc_knee;
-        C.block<1, 5>(9, 0) = nominal.B.row(kVcHip1);
-        c[9] = acc_hip;
-        Eigen::Matrix<double, 21, 21> K = Eigen::Matrix<double, 21, 21>::Zero();
-        Eigen::Matrix<double, 21, 1> r = Eigen::Matrix<double, 21, 1>::Zero();
-        for (int i = 0; i < 5; ++i) K(i, i) = 1e-8;
-        for (int j = 0; j < 4; ++j) {
-          K(5 + j, 5 + j) = 1;
-          r[5 + j] = ff[j] - nominal.viscous[j] * qvel[slot[j]] - nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
-        }
-        for (int i = 0; i < 2; ++i) {
-          K(9 + i, 9 + i) = 1;
-          r[9 + i] = r2_plan[i];
-        }
-        K.block<11, 10>(0, 11) = C.transpose();
-        K.block<10, 11>(11, 0) = C;
-        r.tail<10>() = c;
-        const Eigen::Matrix<double, 21, 1> x = K.partialPivLu().solve(r);
+        Eigen::Matrix<double, 5, 5> D;
+        Vec5d kinematics;
+        D.topRows<2>() = J2;
+        kinematics.head<2>() = -chain_bias(nominal.rho, th, thd);
+        D.row(2) = Vec5d::Unit(0).transpose();
+        kinematics[2] = acc_alpha;
+        D.row(3) = nominal.B.row(kVcKnee1);
+        kinematics[3] = acc_knee;
+        D.row(4) = nominal.B.row(kVcHip1);
+        kinematics[4] = acc_hip;
+        const Vec5d thdd = D.partialPivLu().solve(kinematics);
+        const Vec5d g = mass_matrix(nominal, th) * thdd + bias_forces(nominal, th, thd);
+        Eigen::Matrix<double, 5, 6> E;
+        E.leftCols<4>() = nominal.B.transpose();
+        E.rightCols<2>() = J2.transpose();
+        Eigen::Matrix<double, 6, 1> y_plan;
         for (int j = 0; j < 4; ++j)
-          joint_torque[j] = x[5 + j] + nominal.viscous[j] * qvel[slot[j]] +
+          y_plan[j] = ff[j] - nominal.viscous[j] * qvel[slot[j]] - nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
+        y_plan[4] = r2_plan[0];
+        y_plan[5] = r2_plan[1];
+        const Eigen::Matrix<double, 5, 5> EEt = E * E.transpose();
+        const Eigen::Matrix<double, 6, 1> x = y_plan + E.transpose() * EEt.llt().solve(g - E * y_plan);
+        for (int j = 0; j < 4; ++j)
+          joint_torque[j] = x[j] + nominal.viscous[j] * qvel[slot[j]] +
                             nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
       } else if (!settings.open_loop) {
         // joint PD around the planned torques (N m/rad, N m s/rad)
@@ -418,6 +420,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     mj_step2(m, d);
     ++report.steps;
 
+
     // contact forces of the supporting feet (the middle of DS: touch-down and lift-off move the
     // load between the feet in a few milliseconds)
     std::array<Eigen::Vector2d, 2> reaction{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
@@ -437,10 +440,11 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     {
       const double phase_t = d->time - phase_start;
       const int stance = leg1_is_a ? 0 : 1;
-      std::vector<int> supporting;
-      if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting = {stance};
-      if (!in_ss && phase_t > 0.1 * ds_T && phase_t < 0.9 * ds_T) supporting = {0, 1};
-      for (int leg : supporting) {
+      std::array<bool, 2> supporting{false, false};  // (no allocation in the step loop)
+      if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting[stance] = true;
+      if (!in_ss && phase_t > 0.1 * ds_T && phase_t < 0.9 * ds_T) supporting = {true, true};
+      for (int leg = 0; leg < 2; ++leg) {
+        if (!supporting[leg]) continue;
         const double n = reaction[leg][1];
         report.min_normal_force = std::min(report.min_normal_force, n);
         if (n > 1.0) report.friction_ratio = std::max(report.friction_ratio, std::abs(reaction[leg][0]) / n);

@@ -86,6 +86,29 @@ TEST(Mjcf, LoadsWithMujocoAndHasThePlanarStructure) {
   EXPECT_NEAR(model->jnt_range[2 * kKneeA + 1], 50 * deg, 1e-6);
   for (int u = 0; u < 4; ++u) EXPECT_DOUBLE_EQ(model->actuator_ctrlrange[2 * u + 1], 140.0);
   EXPECT_DOUBLE_EQ(model->geom_friction[3 * mj_name2id(model.get(), mjOBJ_GEOM, "a_foot")], 0.7);
+  // the only contacts MuJoCo looks for: each foot on the ground (no broad phase over the links)
+  EXPECT_EQ(model->opt.collision, mjCOL_PAIR);
+  ASSERT_EQ(model->npair, 2);
+  const int ground = mj_name2id(model.get(), mjOBJ_GEOM, "ground");
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_EQ(model->pair_geom1[p], ground);
+    EXPECT_EQ(model->pair_geom2[p], mj_name2id(model.get(), mjOBJ_GEOM, p == 0 ? "a_foot" : "b_foot"));
+    EXPECT_EQ(model->pair_dim[p], 3);
+    EXPECT_DOUBLE_EQ(model->pair_friction[5 * p], 0.7);
+    EXPECT_DOUBLE_EQ(model->pair_friction[5 * p + 1], 0.7);
+    EXPECT_DOUBLE_EQ(model->pair_solref[2 * p], MjcfOptions{}.contact_timeconst);
+  }
+  // a foot on the ground is found, a foot above it is not
+  const DataPtr data = make_data(model.get());
+  // legs straight down (joint angles 0), the feet 0.1 mm into the ground
+  data->qpos[kRootY] = rabbit().femur.length + rabbit().tibia.length - 1e-4;
+  data->qpos[kKneeA] = data->qpos[kKneeB] = 0;
+  data->qpos[kHipA] = data->qpos[kHipB] = 0;
+  mj_forward(model.get(), data.get());
+  EXPECT_EQ(data->ncon, 2);
+  data->qpos[kRootY] += 0.01;
+  mj_forward(model.get(), data.get());
+  EXPECT_EQ(data->ncon, 0);
 }
 
 TEST(Mjcf, MassMatrixAndBiasForcesAreTheEnginesOnEitherStanceLeg) {
