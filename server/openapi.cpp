@@ -222,6 +222,10 @@ json schemas(const ServerConfig& config) {
         {"sample_dt", {{"type", "number"}, {"minimum", 0.001}, {"maximum", 1}}},
         {"speed_regulation_gain", {{"type", "number"}, {"minimum", 0}, {"maximum", 2}}},
         {"double_support_control", {{"type", "string"}, {"enum", {"computed_torque", "pd"}}}},
+        {"double_support_duration",
+         {{"type", "string"},
+          {"enum", {"adapted", "planned"}},
+          {"description", "adapted: what the touch-down state needs to keep the plan's alpha acceleration; planned: the plan's"}}},
         {"fall", {{"type", "object"}, {"description", "min_hip_height, max_torso_lean, max_foot_slip, max_ss_duration_ratio"}}}}},
       {"additionalProperties", false}};
   s["VirtualConstraints"] = {

@@ -214,7 +214,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         alpha = th[0], alpha_dot = thd[0];
         ds_alpha0 = alpha;
         ds_alpha_dot0 = alpha_dot;
-        ds_T = double_support_duration(vc, alpha, alpha_dot);
+        ds_T = settings.adapt_ds_duration ? double_support_duration(vc, alpha, alpha_dot) : vc.ds_duration;
         // the front leg's departure from the gait at touch-down, removed along DS (below)
         const std::array<int, 4> front = joint_slots(leg1_is_a);
         for (int k = 0; k < 2; ++k) {

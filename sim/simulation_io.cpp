@@ -63,6 +63,7 @@ json settings_to_json(const SimulationSettings& s) {
   j["sample_dt"] = s.sample_dt;
   j["speed_regulation_gain"] = s.speed_regulation_gain;
   j["double_support_control"] = s.ds_computed_torque ? "computed_torque" : "pd";
+  j["double_support_duration"] = s.adapt_ds_duration ? "adapted" : "planned";
   j["fall"] = {{"min_hip_height", s.min_hip_height},
                {"max_torso_lean", s.max_torso_lean},
                {"max_foot_slip", s.max_foot_slip},
@@ -76,7 +77,7 @@ SimulationSettings settings_from_json(const json& doc, const SimulationSettings&
   io::reject_unknown_fields(doc,
                             {"half_steps", "max_time", "timestep", "gains", "mass_scale", "torso_mass_add", "friction",
                              "slope", "initial_alpha_dot_error", "pushes", "push", "sample_dt", "fall",
-                             "speed_regulation_gain", "double_support_control"},
+                             "speed_regulation_gain", "double_support_control", "double_support_duration"},
                             where);
   SimulationSettings s = base;
   if (doc.contains("half_steps")) {
@@ -141,6 +142,12 @@ SimulationSettings settings_from_json(const json& doc, const SimulationSettings&
     if (!c.is_string() || (c != "pd" && c != "computed_torque"))
       throw io::DocumentError(at("double_support_control"), "must be \"pd\" or \"computed_torque\"");
     s.ds_computed_torque = c == "computed_torque";
+  }
+  if (doc.contains("double_support_duration")) {
+    const json& c = doc["double_support_duration"];
+    if (!c.is_string() || (c != "adapted" && c != "planned"))
+      throw io::DocumentError(at("double_support_duration"), "must be \"adapted\" or \"planned\"");
+    s.adapt_ds_duration = c == "adapted";
   }
   if (doc.contains("speed_regulation_gain"))
     s.speed_regulation_gain = number(doc["speed_regulation_gain"], at("speed_regulation_gain"), 0, 2);

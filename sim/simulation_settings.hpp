@@ -30,6 +30,9 @@ struct SimulationSettings {
   // double support by the linearizing law on α and the front leg (true) or joint PD around the
   // planned torques (false; ds_gains then in N m/rad, N m s/rad)
   bool ds_computed_torque = true;
+  // double support lasts what the touch-down state needs to keep the plan's α̈ at its ends
+  // (double_support_duration, sim/simulate.hpp; true) or the planned duration (false)
+  bool adapt_ds_duration = true;
   // Event-based speed regulation: after each half step the DS lift-off α̇ target moves by this
   // times the relative speed error of the half step (integral action; 0, the default, turns it off:
   // measured here, it destabilized the walk at gains 0.5 and 1).

@@ -64,6 +64,8 @@ seed '\x06{"half_steps": 500, "max_time": 1e9, "timestep": 1e-6}'
 seed '\x06{"push": {"impulse": 10}, "mass_scale": {"torso": 0}, "source_job": "x", "point": 2}'
 seed '\x06{"friction": null, "slope": "up", "initial_alpha_dot_error": 1e400, "fall": {"min_hip_height": -1}}'
 seed '\x06[1, 2]'
+seed '\x06{"double_support_duration": "planned", "double_support_control": "computed_torque"}'
+seed '\x06{"double_support_duration": "fixed"}'
 
 cat > "$work/dict" <<'DICT'
 "\"speed\""
@@ -105,6 +107,8 @@ cat > "$work/dict" <<'DICT'
 "\"sample_dt\""
 "\"speed_regulation_gain\""
 "\"double_support_control\""
+"\"double_support_duration\""
+"\"planned\""
 "\"fall\""
 "\"max_foot_slip\""
 "1e400"

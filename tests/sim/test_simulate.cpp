@@ -98,6 +98,18 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   EXPECT_GT(r.samples.size(), 500u);
 }
 
+TEST(Simulate, TheSpeedDoesNotHangOnTheTimestep) {
+  // Half the physics step: the same walk within 3 % (with the planned double-support duration it
+  // went from 0.306 to 0.344 m/s, docs/simulation.md §5).
+  SimulationSettings s;
+  s.half_steps = 20;
+  s.timestep = 0.0005;
+  const SimulationReport r = simulate(gait(), s);
+  ASSERT_TRUE(r.walked) << r.fall_detail;
+  EXPECT_NEAR(r.average_speed, nominal_walk().average_speed, 0.03 * nominal_walk().average_speed);
+  EXPECT_NEAR(r.average_speed, r.planned_speed, 0.1 * r.planned_speed);
+}
+
 TEST(Simulate, ZeroDynamicsAlphaDotReadsTheAngularMomentum) {
   // On the plan's single support the state is on the surface: the zero-dynamics α̇ is the α̇.
   const GaitEvaluator evaluator(gait().request.robot, gait().request.limits, verification_settings(gait().request));
@@ -205,6 +217,14 @@ TEST(Simulate, BadSettingsNameTheField) {
     EXPECT_EQ(e.path(), "simulation.mass_scale.torso");
   }
   EXPECT_THROW(settings_from_json(io::json::parse(R"({"speeed": 1})"), {}, ""), io::DocumentError);
+  try {
+    settings_from_json(io::json::parse(R"({"double_support_duration": "fixed"})"), {}, "simulation");
+    FAIL();
+  } catch (const io::DocumentError& e) {
+    EXPECT_EQ(e.path(), "simulation.double_support_duration");
+  }
+  EXPECT_FALSE(settings_from_json(io::json::parse(R"({"double_support_duration": "planned"})"), {}).adapt_ds_duration);
+  EXPECT_TRUE(settings_from_json(settings_to_json(SimulationSettings{}), {}).adapt_ds_duration);
   SimulationSettings long_walk;
   long_walk.half_steps = 500;
   EXPECT_THROW(validate(long_walk), io::DocumentError);
