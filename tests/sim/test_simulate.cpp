@@ -79,14 +79,14 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   ASSERT_EQ(r.poincare.size(), 21u);
   EXPECT_TRUE(r.poincare_settled);
   for (size_t k = 10; k < r.poincare.size(); ++k) EXPECT_NEAR(r.poincare[k], r.planned_alpha_dot, 0.1 * std::abs(r.planned_alpha_dot));
-  // step length and speed are the plan's (docs/simulation.md §5: measured −0.8 %, the bound 10 %)
+  // step length and speed are the plan's (docs/simulation.md §5: measured −1.2 %, the bound 10 %)
   EXPECT_NEAR(r.step_length, r.planned_step_length, 0.02 * r.planned_step_length);
   EXPECT_NEAR(r.average_speed, r.planned_speed, 0.1 * r.planned_speed);
   // every single support starts on the plan's zero dynamics: the angular momentum about the new
-  // stance foot carries the plan's α̇ within 5 % (it was 2-8 % fast before the double support's
-  // duration followed the touch-down state)
+  // stance foot carries the plan's α̇ within 3 % (measured 0.7 %; it was 2-8 % fast before the
+  // double support's duration followed the touch-down state)
   for (size_t k = 1; k < r.poincare_zero_dynamics.size(); ++k)
-    EXPECT_NEAR(r.poincare_zero_dynamics[k], r.planned_alpha_dot, 0.05 * std::abs(r.planned_alpha_dot)) << "half step " << k;
+    EXPECT_NEAR(r.poincare_zero_dynamics[k], r.planned_alpha_dot, 0.03 * std::abs(r.planned_alpha_dot)) << "half step " << k;
   // joints track within a few milliradians; torques inside the template
   EXPECT_LT(r.tracking_rms, 0.01);
   EXPECT_LE(r.peak_torque, 140.0 + 1e-9);
