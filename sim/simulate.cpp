@@ -372,7 +372,36 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         y_plan[4] = r2_plan[0];
         y_plan[5] = r2_plan[1];
         const Eigen::Matrix<double, 5, 5> EEt = E * E.transpose();
-        const Eigen::Matrix<double, 6, 1> x = y_plan + E.transpose() * EEt.llt().solve(g - E * y_plan);
+        Eigen::Matrix<double, 6, 1> x = y_plan + E.transpose() * EEt.llt().solve(g - E * y_plan);
+        if (x[5] < 0) {
+          // A foot cannot pull: the rear foot's normal force is held at zero and α̈ left free (the
+          // α output dropped, its clock kept by the PD on the next steps); of the torques and the
+          // rear tangential force then possible, the nearest the plan's (a KKT solve; rare).
+          // Without it the rear foot lifts in double support and lands again hard (measured on a
+          // plant 10 % heavier, docs/simulation.md §5).
+          Eigen::Matrix<double, 21, 21> K = Eigen::Matrix<double, 21, 21>::Zero();
+          Eigen::Matrix<double, 21, 1> r = Eigen::Matrix<double, 21, 1>::Zero();
+          for (int i = 0; i < 5; ++i) K(i, i) = 1e-8;
+          for (int i = 0; i < 6; ++i) K(5 + i, 5 + i) = 1, r[5 + i] = y_plan[i];
+          Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
+          Eigen::Matrix<double, 10, 1> c;
+          C.block<5, 5>(0, 0) = mass_matrix(nominal, th);
+          C.block<5, 6>(0, 5) = -E;
+          c.head<5>() = -bias_forces(nominal, th, thd);
+          C.block<2, 5>(5, 0) = J2;
+          c.segment<2>(5) = kinematics.head<2>();
+          C.block<1, 5>(7, 0) = D.row(3);
+          c[7] = kinematics[3];
+          C.block<1, 5>(8, 0) = D.row(4);
+          c[8] = kinematics[4];
+          C(9, 10) = 1;
+          c[9] = 0;
+          K.block<11, 10>(0, 11) = C.transpose();
+          K.block<10, 11>(11, 0) = C;
+          r.tail<10>() = c;
+          const Eigen::Matrix<double, 21, 1> z = K.partialPivLu().solve(r);
+          x = z.segment<6>(5);
+        }
         for (int j = 0; j < 4; ++j)
           joint_torque[j] = x[j] + nominal.viscous[j] * qvel[slot[j]] +
                             nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);

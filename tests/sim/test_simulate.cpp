@@ -79,7 +79,7 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   ASSERT_EQ(r.poincare.size(), 21u);
   EXPECT_TRUE(r.poincare_settled);
   for (size_t k = 10; k < r.poincare.size(); ++k) EXPECT_NEAR(r.poincare[k], r.planned_alpha_dot, 0.1 * std::abs(r.planned_alpha_dot));
-  // step length and speed are the plan's (docs/simulation.md §5: measured −1.2 %, the bound 10 %)
+  // step length and speed are the plan's (docs/simulation.md §5: measured −1.1 %, the bound 10 %)
   EXPECT_NEAR(r.step_length, r.planned_step_length, 0.02 * r.planned_step_length);
   EXPECT_NEAR(r.average_speed, r.planned_speed, 0.1 * r.planned_speed);
   // every single support starts on the plan's zero dynamics: the angular momentum about the new
@@ -90,9 +90,10 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
   // joints track within a few milliradians; torques inside the template
   EXPECT_LT(r.tracking_rms, 0.01);
   EXPECT_LE(r.peak_torque, 140.0 + 1e-9);
-  // contact forces are physical: never pulling, never outside the cone μ = 0.7 (the front foot is
-  // found unloaded during part of double support: min_normal_force is 0, docs/simulation.md)
-  EXPECT_GE(r.min_normal_force, 0.0);
+  // contact forces are physical: never pulling, never outside the cone μ = 0.7; both feet carry
+  // load through the middle of every double support (measured 9.6 N at the least; before the
+  // double support's duration followed the touch-down state the rear foot unloaded early)
+  EXPECT_GT(r.min_normal_force, 1.0);
   EXPECT_LE(r.friction_ratio, 0.7 + 1e-6);
   EXPECT_GT(r.criterion, 0.0);
   EXPECT_GT(r.samples.size(), 500u);
@@ -100,7 +101,7 @@ TEST(Simulate, TheOptimumWalksTwentyHalfSteps) {
 
 TEST(Simulate, TheSpeedDoesNotHangOnTheTimestep) {
   // Half the physics step: the same walk within 3 % (with the planned double-support duration it
-  // went from 0.306 to 0.344 m/s, docs/simulation.md §5).
+  // went from 0.306 to 0.345 m/s, docs/simulation.md §5).
   SimulationSettings s;
   s.half_steps = 20;
   s.timestep = 0.0005;
@@ -108,6 +109,19 @@ TEST(Simulate, TheSpeedDoesNotHangOnTheTimestep) {
   ASSERT_TRUE(r.walked) << r.fall_detail;
   EXPECT_NEAR(r.average_speed, nominal_walk().average_speed, 0.03 * nominal_walk().average_speed);
   EXPECT_NEAR(r.average_speed, r.planned_speed, 0.1 * r.planned_speed);
+}
+
+TEST(Simulate, APlantTenPercentHeavierStillWalks) {
+  // The controller keeps the nominal model. The touch-down state is then farther off and the
+  // double support would ask the rear foot to pull; held at zero load instead, the walk goes on
+  // (it fell at 7.7 s before, docs/simulation.md §5), a little slower than planned (measured −9 %).
+  SimulationSettings s;
+  s.half_steps = 20;
+  s.plant.mass_scale.fill(1.1);
+  const SimulationReport r = simulate(gait(), s);
+  EXPECT_TRUE(r.walked) << r.fall_detail;
+  EXPECT_NEAR(r.average_speed, r.planned_speed, 0.2 * r.planned_speed);
+  EXPECT_GE(r.min_normal_force, 0.0);
 }
 
 TEST(Simulate, ZeroDynamicsAlphaDotReadsTheAngularMomentum) {
