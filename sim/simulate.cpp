@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <numbers>
 #include <stdexcept>
@@ -24,33 +25,27 @@ void install_mujoco_handlers() {
   });
 }
 
-void check_range(double v, double lo, double hi, const char* field, const char* unit = "") {
-  if (!std::isfinite(v) || v < lo || v > hi)
-    throw io::DocumentError(field, "must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
-                                       (*unit ? std::string(" ") + unit : std::string()));
-}
-
-// Planned torques along a phase, interpolated linearly in α (SS, α decreasing) or in time (DS).
-std::array<double, 4> interpolate(const std::vector<PhaseTableRow>& rows, double key, bool by_alpha,
-                                  std::array<double, 2>* reaction2 = nullptr) {
+// The plan along a phase (α̇, motor torques, reactions), interpolated linearly in α (SS, α
+// decreasing) or in time (DS); held at the ends.
+PhaseTableRow interpolate(const std::vector<PhaseTableRow>& rows, double key, bool by_alpha) {
   auto k = [by_alpha](const PhaseTableRow& r) { return by_alpha ? -r.alpha : r.t; };  // increasing
   const double x = by_alpha ? -key : key;
-  if (x <= k(rows.front())) {
-    if (reaction2) *reaction2 = rows.front().reaction2;
-    return rows.front().motor_torque;
-  }
-  if (x >= k(rows.back())) {
-    if (reaction2) *reaction2 = rows.back().reaction2;
-    return rows.back().motor_torque;
-  }
+  if (x <= k(rows.front())) return rows.front();
+  if (x >= k(rows.back())) return rows.back();
   const auto it = std::upper_bound(rows.begin(), rows.end(), x, [&](double v, const PhaseTableRow& r) { return v < k(r); });
   const PhaseTableRow& b = *it;
   const PhaseTableRow& a = *(it - 1);
   const double w = (x - k(a)) / (k(b) - k(a));
-  std::array<double, 4> out;
-  for (int j = 0; j < 4; ++j) out[j] = a.motor_torque[j] + w * (b.motor_torque[j] - a.motor_torque[j]);
-  if (reaction2)
-    for (int i = 0; i < 2; ++i) (*reaction2)[i] = a.reaction2[i] + w * (b.reaction2[i] - a.reaction2[i]);
+  auto mix = [w](double u, double v) { return u + w * (v - u); };
+  PhaseTableRow out;
+  out.t = mix(a.t, b.t);
+  out.alpha = mix(a.alpha, b.alpha);
+  out.alpha_dot = mix(a.alpha_dot, b.alpha_dot);
+  for (int j = 0; j < 4; ++j) out.motor_torque[j] = mix(a.motor_torque[j], b.motor_torque[j]);
+  for (int i = 0; i < 2; ++i) {
+    out.reaction1[i] = mix(a.reaction1[i], b.reaction1[i]);
+    out.reaction2[i] = mix(a.reaction2[i], b.reaction2[i]);
+  }
   return out;
 }
 
@@ -78,32 +73,23 @@ double zero_dynamics_alpha_dot(const ModelConstants& m, const VirtualConstraints
   return (M * thd).sum() / (M * th_star).sum();
 }
 
-void validate(const SimulationSettings& s) {
-  if (s.half_steps < 1 || s.half_steps > 200) throw io::DocumentError("half_steps", "must be an integer in [1, 200]");
-  check_range(s.max_time, 0.01, 300, "max_time", "s");
-  check_range(s.timestep, 1e-5, 0.001, "timestep", "s");
-  check_range(s.ss_gains.kp, 0, 1e5, "gains.single_support.kp", "N m/rad");
-  check_range(s.ss_gains.kd, 0, 1e4, "gains.single_support.kd", "N m s/rad");
-  check_range(s.ds_gains.kp, 0, 1e5, "gains.double_support.kp", "N m/rad");
-  check_range(s.ds_gains.kd, 0, 1e4, "gains.double_support.kd", "N m s/rad");
-  const char* links[5] = {"mass_scale.torso", "mass_scale.a_femur", "mass_scale.b_femur", "mass_scale.a_tibia",
-                          "mass_scale.b_tibia"};
-  for (int i = 0; i < 5; ++i) check_range(s.plant.mass_scale[i], 0.1, 10, links[i]);
-  check_range(s.plant.torso_mass_add, 0, 100, "torso_mass_add", "kg");
-  if (s.plant.friction_coefficient >= 0 || !std::isfinite(s.plant.friction_coefficient))
-    check_range(s.plant.friction_coefficient, 0.01, 10, "friction");
-  check_range(s.plant.slope, -0.3, 0.3, "slope", "rad");
-  check_range(s.initial_alpha_dot_error, -5, 5, "initial_alpha_dot_error", "rad/s");
-  for (const Push& p : s.pushes) {
-    check_range(p.impulse, -500, 500, "push.impulse", "N s");
-    check_range(p.time, 0, s.max_time, "push.time", "s");
+double double_support_duration(const VirtualConstraints& vc, double alpha0, double alpha_dot0) {
+  const double T = vc.ds_duration;
+  // the plan's α̈ at both ends: α = Σ c_k τ^k, τ = t / T
+  const std::vector<double>& c = vc.ds_alpha_of_time;
+  double plan0 = 0, plan1 = 0;
+  for (size_t k = 2; k < c.size(); ++k) plan1 += k * (k - 1) * c[k] / (T * T);
+  if (c.size() > 2) plan0 = 2 * c[2] / (T * T);
+  const double delta = vc.ds_alpha_end - alpha0, v0 = alpha_dot0, v1 = vc.ds_alpha_dot_end;
+  double best = T, best_cost = 1e300;
+  for (int k = 0; k <= 750; ++k) {
+    const double t = T * (0.5 + 0.002 * k);  // from half to twice the plan's
+    const double acc0 = 6 * delta / (t * t) - (4 * v0 + 2 * v1) / t;
+    const double acc1 = -6 * delta / (t * t) + (2 * v0 + 4 * v1) / t;
+    const double cost = (acc0 - plan0) * (acc0 - plan0) + (acc1 - plan1) * (acc1 - plan1);
+    if (cost < best_cost) best_cost = cost, best = t;
   }
-  check_range(s.sample_dt, 0.001, 1, "sample_dt", "s");
-  check_range(s.speed_regulation_gain, 0, 2, "speed_regulation_gain");
-  check_range(s.min_hip_height, 0, 10, "min_hip_height", "m");
-  check_range(s.max_torso_lean, 0.01, kPi, "max_torso_lean", "rad");
-  check_range(s.max_foot_slip, 1e-4, 1, "max_foot_slip", "m");
-  check_range(s.max_ss_duration_ratio, 1, 100, "max_ss_duration_ratio");
+  return best;
 }
 
 SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& settings,
@@ -124,6 +110,11 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   const VirtualConstraints vc =
       virtual_constraints(evaluator, gait.result.parameters, settings.open_loop ? settings.timestep : 0.002);
   const ModelConstants& nominal = evaluator.model();  // the controller's model: the planned robot
+  // [α; joint angles] = G θ + const, G constant (the joint angles are differences of link angles)
+  Eigen::Matrix<double, 5, 5> outputs;
+  outputs.row(0) = Vec5d::Unit(0).transpose();
+  outputs.bottomRows<4>() = nominal.B;
+  const Eigen::Matrix<double, 5, 5> outputs_inverse = outputs.inverse();
 
   MjcfOptions options;
   options.timestep = settings.timestep;
@@ -163,7 +154,8 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
   bool leg1_is_a = true;  // stance leg in SS, front leg in DS
   double phase_start = 0;
   double ds_alpha0 = 0, ds_alpha_dot0 = 0, ds_step = vc.step_length;
-  double ds_target_bias = 0;  // rad/s added to the DS end velocity (speed regulation)
+  double ds_T = vc.ds_duration;  // this double support's duration
+  double ds_target_bias = 0;     // rad/s added to the DS end velocity (speed regulation)
   std::array<double, 2> ds_offset{}, ds_offset_rate{};  // front knee, front hip at touch-down
   std::array<double, 2> foot_anchor{0.0, 0.0};  // x of each foot where it last landed
   foot_anchor[1] = d->geom_xpos[3 * foot_geom[1]];
@@ -222,6 +214,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         alpha = th[0], alpha_dot = thd[0];
         ds_alpha0 = alpha;
         ds_alpha_dot0 = alpha_dot;
+        ds_T = settings.adapt_ds_duration ? double_support_duration(vc, alpha, alpha_dot) : vc.ds_duration;
         // the front leg's departure from the gait at touch-down, removed along DS (below)
         const std::array<int, 4> front = joint_slots(leg1_is_a);
         for (int k = 0; k < 2; ++k) {
@@ -232,7 +225,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
           ds_offset_rate[k] = qvel[slot_k] - dy * alpha_dot;
         }
       }
-    } else if (!in_ss && t - phase_start >= vc.ds_duration - 0.5 * dt) {
+    } else if (!in_ss && t - phase_start >= ds_T - 0.5 * dt) {
       // lift-off: the half step is complete
       const double half_step_speed = (d->qpos[kRootX] - x_last_complete) / std::max(t - t_last_complete, 1e-9);
       in_ss = true;
@@ -258,32 +251,37 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     std::array<double, 4> e{}, ed{};
     if (in_ss) {
       std::array<double, 4> dref{}, ddref{};
+      const Mat5<double> M = mass_matrix(nominal, th);
+      const PhaseTableRow plan = settings.open_loop ? interpolate(vc.ss_table, t - phase_start, false)
+                                                    : interpolate(vc.ss_table, alpha, true);
+      ff = plan.motor_torque;
       for (int j = 0; j < 4; ++j) {
         vc.ss[j].eval(alpha, reference[j], dref[j], ddref[j]);
         ref_vel[j] = dref[j] * alpha_dot;
         e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
         ed[j] = ref_vel[j] - qvel[slot[j]];
       }
-      ff = settings.open_loop ? interpolate(vc.ss_table, t - phase_start, false) : interpolate(vc.ss_table, alpha, true);
       if (!settings.open_loop) {
         // input-output linearization on the pinned chain (the controller's nominal model):
-        // unknowns θ̈ (5) and joint torques (4); M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j
-        Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
-        Eigen::Matrix<double, 9, 1> b;
-        A.topLeftCorner<5, 5>() = mass_matrix(nominal, th);
-        A.topRightCorner<5, 4>() = -nominal.B.transpose();
-        b.head<5>() = -bias_forces(nominal, th, thd);
+        // M θ̈ + h = Bᵀ τ and ÿ_j = y_j'' α̇² + y_j' α̈ + v_j. The outputs give θ̈ = θ* α̈ + w (G θ̈ =
+        // [α̈; B θ̈], G constant); joint torques do not change the angular momentum about the
+        // stance foot (1ᵀ Bᵀ = 0), so 1ᵀ(M θ̈ + h) = 0 gives α̈, and τ = P (M θ̈ + h).
+        Vec5d lift, rest;
+        lift[0] = 1;
+        rest[0] = 0;
         for (int j = 0; j < 4; ++j) {
-          A.block<1, 5>(5 + j, 0) = nominal.B.row(j);
-          A(5 + j, 0) -= dref[j];
-          b[5 + j] = ddref[j] * alpha_dot * alpha_dot + gains.kp * e[j] + gains.kd * ed[j];
+          lift[1 + j] = dref[j];
+          rest[1 + j] = ddref[j] * alpha_dot * alpha_dot + gains.kp * e[j] + gains.kd * ed[j];
         }
-        const Eigen::Matrix<double, 9, 1> z = A.partialPivLu().solve(b);
-        for (int j = 0; j < 4; ++j) joint_torque[j] = z[5 + j];
+        const Vec5d h = bias_forces(nominal, th, thd);
+        const Vec5d th_star = outputs_inverse * lift, w = outputs_inverse * rest;
+        const double alpha_acc = -(M * w + h).sum() / (M * th_star).sum();
+        const Vec4<double> tau_joint = nominal.P * (M * (th_star * alpha_acc + w) + h);
+        for (int j = 0; j < 4; ++j) joint_torque[j] = tau_joint[j];
       }
     } else {
       // α clocked along a cubic from the measured touch-down state to the planned lift-off state
-      const double T = vc.ds_duration;
+      const double T = ds_T;
       const double tau_ds = std::clamp((t - phase_start) / T, 0.0, 1.0);
       const double p0 = ds_alpha0, m0 = ds_alpha_dot0 * T, p1 = vc.ds_alpha_end,
                    m1 = (vc.ds_alpha_dot_end + ds_target_bias) * T;
@@ -327,9 +325,10 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
         e[j] = std::remainder(reference[j] - qpos[slot[j]], 2 * kPi);
         ed[j] = ref_vel[j] - qvel[slot[j]];
       }
-      ff = interpolate(vc.ds_table, t - phase_start, false);
-      std::array<double, 2> r2_plan{};
-      ff = interpolate(vc.ds_table, t - phase_start, false, &r2_plan);
+      // the plan's torques and rear reaction at the same share of the double support
+      const PhaseTableRow plan = interpolate(vc.ds_table, (t - phase_start) * vc.ds_duration / T, false);
+      ff = plan.motor_torque;
+      const std::array<double, 2>& r2_plan = plan.reaction2;
       if (!settings.open_loop && settings.ds_computed_torque) {
         // The closed chain (foot 2 at rest) leaves three degrees of freedom: α and the front leg's
         // knee and hip get the linearizing law. The biped is over-actuated: of the torques and rear
@@ -348,39 +347,63 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
             ddk1 * ad_ref * ad_ref + dk1 * add_ref + ck2 + gains.kp * e[kVcKnee1] + gains.kd * ed[kVcKnee1];
         const double acc_hip =
             ddh1 * ad_ref * ad_ref + dh1 * add_ref + ch2 + gains.kp * e[kVcHip1] + gains.kd * ed[kVcHip1];
-        // unknowns x = [θ̈ (5), τ (4), R2 (2)]; rows: dynamics (5), closure (2), outputs (3)
-        Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
-        Eigen::Matrix<double, 10, 1> c;
+        // The closure (2) and the outputs (3) fix θ̈; the dynamics then ask Bᵀ τ + J2ᵀ R2 = M θ̈ + h
+        // of the six torques and rear reactions y, and the one nearest the plan's y_p is
+        // y_p + Eᵀ (E Eᵀ)⁻¹ (M θ̈ + h − E y_p), E = [Bᵀ J2ᵀ].
         const Mat25<double> J2 = chain_jacobian(nominal.rho, th);
-        C.block<5, 5>(0, 0) = mass_matrix(nominal, th);
-        C.block<5, 4>(0, 5) = -nominal.B.transpose();
-        C.block<5, 2>(0, 9) = -J2.transpose();
-        c.head<5>() = -bias_forces(nominal, th, thd);
-        C.block<2, 5>(5, 0) = J2;
-        c.segment<2>(5) = -chain_bias(nominal.rho, th, thd);
-        C(7, 0) = 1;
-        c[7] = acc_alpha;
-        C.block<1, 5>(8, 0) = nominal.B.row(kVcKnee1);
-        c[8] = acc_knee;
-        C.block<1, 5>(9, 0) = nominal.B.row(kVcHip1);
-        c[9] = acc_hip;
-        Eigen::Matrix<double, 21, 21> K = Eigen::Matrix<double, 21, 21>::Zero();
-        Eigen::Matrix<double, 21, 1> r = Eigen::Matrix<double, 21, 1>::Zero();
-        for (int i = 0; i < 5; ++i) K(i, i) = 1e-8;
-        for (int j = 0; j < 4; ++j) {
-          K(5 + j, 5 + j) = 1;
-          r[5 + j] = ff[j] - nominal.viscous[j] * qvel[slot[j]] - nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
-        }
-        for (int i = 0; i < 2; ++i) {
-          K(9 + i, 9 + i) = 1;
-          r[9 + i] = r2_plan[i];
-        }
-        K.block<11, 10>(0, 11) = C.transpose();
-        K.block<10, 11>(11, 0) = C;
-        r.tail<10>() = c;
-        const Eigen::Matrix<double, 21, 1> x = K.partialPivLu().solve(r);
+        Eigen::Matrix<double, 5, 5> D;
+        Vec5d kinematics;
+        D.topRows<2>() = J2;
+        kinematics.head<2>() = -chain_bias(nominal.rho, th, thd);
+        D.row(2) = Vec5d::Unit(0).transpose();
+        kinematics[2] = acc_alpha;
+        D.row(3) = nominal.B.row(kVcKnee1);
+        kinematics[3] = acc_knee;
+        D.row(4) = nominal.B.row(kVcHip1);
+        kinematics[4] = acc_hip;
+        const Vec5d thdd = D.partialPivLu().solve(kinematics);
+        const Vec5d g = mass_matrix(nominal, th) * thdd + bias_forces(nominal, th, thd);
+        Eigen::Matrix<double, 5, 6> E;
+        E.leftCols<4>() = nominal.B.transpose();
+        E.rightCols<2>() = J2.transpose();
+        Eigen::Matrix<double, 6, 1> y_plan;
         for (int j = 0; j < 4; ++j)
-          joint_torque[j] = x[5 + j] + nominal.viscous[j] * qvel[slot[j]] +
+          y_plan[j] = ff[j] - nominal.viscous[j] * qvel[slot[j]] - nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
+        y_plan[4] = r2_plan[0];
+        y_plan[5] = r2_plan[1];
+        const Eigen::Matrix<double, 5, 5> EEt = E * E.transpose();
+        Eigen::Matrix<double, 6, 1> x = y_plan + E.transpose() * EEt.llt().solve(g - E * y_plan);
+        if (x[5] < 0) {
+          // A foot cannot pull: the rear foot's normal force is held at zero and α̈ left free (the
+          // α output dropped, its clock kept by the PD on the next steps); of the torques and the
+          // rear tangential force then possible, the nearest the plan's (a KKT solve; rare).
+          // Without it the rear foot lifts in double support and lands again hard (measured on a
+          // plant 10 % heavier, docs/simulation.md §5).
+          Eigen::Matrix<double, 21, 21> K = Eigen::Matrix<double, 21, 21>::Zero();
+          Eigen::Matrix<double, 21, 1> r = Eigen::Matrix<double, 21, 1>::Zero();
+          for (int i = 0; i < 5; ++i) K(i, i) = 1e-8;
+          for (int i = 0; i < 6; ++i) K(5 + i, 5 + i) = 1, r[5 + i] = y_plan[i];
+          Eigen::Matrix<double, 10, 11> C = Eigen::Matrix<double, 10, 11>::Zero();
+          Eigen::Matrix<double, 10, 1> c;
+          C.block<5, 5>(0, 0) = mass_matrix(nominal, th);
+          C.block<5, 6>(0, 5) = -E;
+          c.head<5>() = -bias_forces(nominal, th, thd);
+          C.block<2, 5>(5, 0) = J2;
+          c.segment<2>(5) = kinematics.head<2>();
+          C.block<1, 5>(7, 0) = D.row(3);
+          c[7] = kinematics[3];
+          C.block<1, 5>(8, 0) = D.row(4);
+          c[8] = kinematics[4];
+          C(9, 10) = 1;
+          c[9] = 0;
+          K.block<11, 10>(0, 11) = C.transpose();
+          K.block<10, 11>(11, 0) = C;
+          r.tail<10>() = c;
+          const Eigen::Matrix<double, 21, 1> z = K.partialPivLu().solve(r);
+          x = z.segment<6>(5);
+        }
+        for (int j = 0; j < 4; ++j)
+          joint_torque[j] = x[j] + nominal.viscous[j] * qvel[slot[j]] +
                             nominal.coulomb[j] * std::clamp(ref_vel[j] / 0.05, -1.0, 1.0);
       } else if (!settings.open_loop) {
         // joint PD around the planned torques (N m/rad, N m s/rad)
@@ -426,6 +449,7 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     mj_step2(m, d);
     ++report.steps;
 
+
     // contact forces of the supporting feet (the middle of DS: touch-down and lift-off move the
     // load between the feet in a few milliseconds)
     std::array<Eigen::Vector2d, 2> reaction{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
@@ -445,10 +469,11 @@ SimulationReport simulate(const io::StoredGait& gait, const SimulationSettings& 
     {
       const double phase_t = d->time - phase_start;
       const int stance = leg1_is_a ? 0 : 1;
-      std::vector<int> supporting;
-      if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting = {stance};
-      if (!in_ss && phase_t > 0.1 * vc.ds_duration && phase_t < 0.9 * vc.ds_duration) supporting = {0, 1};
-      for (int leg : supporting) {
+      std::array<bool, 2> supporting{false, false};  // (no allocation in the step loop)
+      if (in_ss && phase_t > 0.05 * vc.ss_duration) supporting[stance] = true;
+      if (!in_ss && phase_t > 0.1 * ds_T && phase_t < 0.9 * ds_T) supporting = {true, true};
+      for (int leg = 0; leg < 2; ++leg) {
+        if (!supporting[leg]) continue;
         const double n = reaction[leg][1];
         report.min_normal_force = std::min(report.min_normal_force, n);
         if (n > 1.0) report.friction_ratio = std::max(report.friction_ratio, std::abs(reaction[leg][0]) / n);
