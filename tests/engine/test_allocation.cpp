@@ -189,31 +189,21 @@ TEST(Allocation, NoneAcrossEvaluationsAfterTheFirstCall) {
     Evaluation e = ev.make_evaluation();
     ev.evaluate(points[0], e);  // the first call may allocate (nothing should, but it is allowed)
     ev.evaluate_with_gradient(points[0], e);
-    long news = 0, mallocs = 0;
-    {
-      allocation::Scope scope;
-      for (const Parameters& p : points) ev.evaluate(p, e);
-      news = scope.news(), mallocs = scope.mallocs();
-    }
-    EXPECT_EQ(news, 0) << "operator new in evaluate()";
-    EXPECT_EQ(mallocs, 0) << "malloc in evaluate()";
-    if (news + mallocs > 0) allocation::Scope::print_first_stack();
-    {
-      allocation::Scope scope;
-      for (const Parameters& p : points) ev.evaluate_with_gradient(p, e);
-      news = scope.news(), mallocs = scope.mallocs();
-    }
-    EXPECT_EQ(news, 0) << "operator new in evaluate_with_gradient()";
-    EXPECT_EQ(mallocs, 0) << "malloc in evaluate_with_gradient()";
-    if (news + mallocs > 0) allocation::Scope::print_first_stack();
-    {
-      allocation::Scope scope;
-      for (const Parameters& p : points) ev.evaluate_with_gauss_newton(p, e);
-      news = scope.news(), mallocs = scope.mallocs();
-    }
-    EXPECT_EQ(news, 0) << "operator new in evaluate_with_gauss_newton()";
-    EXPECT_EQ(mallocs, 0) << "malloc in evaluate_with_gauss_newton()";
-    if (news + mallocs > 0) allocation::Scope::print_first_stack();
+    // every entry point, over all the points: no operator new, no malloc
+    const auto expect_none = [&](const char* what, auto&& evaluate) {
+      long news = 0, mallocs = 0;
+      {
+        allocation::Scope scope;
+        for (const Parameters& p : points) evaluate(p);
+        news = scope.news(), mallocs = scope.mallocs();
+      }
+      EXPECT_EQ(news, 0) << "operator new in " << what;
+      EXPECT_EQ(mallocs, 0) << "malloc in " << what;
+      if (news + mallocs > 0) allocation::Scope::print_first_stack();
+    };
+    expect_none("evaluate()", [&](const Parameters& p) { ev.evaluate(p, e); });
+    expect_none("evaluate_with_gradient()", [&](const Parameters& p) { ev.evaluate_with_gradient(p, e); });
+    expect_none("evaluate_with_gauss_newton()", [&](const Parameters& p) { ev.evaluate_with_gauss_newton(p, e); });
   }
 }
 
