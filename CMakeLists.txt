@@ -98,7 +98,11 @@ if(SERVER_SOURCES AND GAITSYNTH_SERVER)
   target_link_libraries(gaitsynth_server PUBLIC gaitsynth_sim)
 endif()
 
-# --- the gaitsynth binary --------------------------------------------------------------------------
+# --- the binaries ------------------------------------------------------------------------------------
+# gaitsynth-service carries every command. gaitsynth, the one users run, carries the engine's,
+# the study's and render's commands and hands serve, worker, simulate and export to
+# gaitsynth-service (app/service_forward.cpp): it does not load libpq, cpp-httplib with OpenSSL or
+# MuJoCo, two thirds of a process's start (docs/architecture.md §1).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
 if(NOT TARGET gaitsynth_render)
   list(FILTER APP_SOURCES EXCLUDE REGEX "render_command\\.cpp$")
@@ -107,15 +111,30 @@ if(NOT TARGET gaitsynth_server)
   list(FILTER APP_SOURCES EXCLUDE REGEX "serve_command\\.cpp$")
   list(FILTER APP_SOURCES EXCLUDE REGEX "worker_command\\.cpp$")
 endif()
-add_executable(gaitsynth ${APP_SOURCES})
-target_link_libraries(gaitsynth PRIVATE gaitsynth_engine_io gaitsynth_sim CLI11::CLI11)
+set(SERVICE_SOURCES ${APP_SOURCES})
+list(FILTER SERVICE_SOURCES EXCLUDE REGEX "service_forward\\.cpp$")
+add_executable(gaitsynth-service ${SERVICE_SOURCES})
+target_link_libraries(gaitsynth-service PRIVATE gaitsynth_engine_io gaitsynth_sim CLI11::CLI11)
 foreach(layer render server)
   if(TARGET gaitsynth_${layer})
-    target_link_libraries(gaitsynth PRIVATE gaitsynth_${layer})
+    target_link_libraries(gaitsynth-service PRIVATE gaitsynth_${layer})
     string(TOUPPER ${layer} LAYER)
-    target_compile_definitions(gaitsynth PRIVATE GAITSYNTH_HAS_${LAYER}=1)
+    target_compile_definitions(gaitsynth-service PRIVATE GAITSYNTH_HAS_${LAYER}=1)
   endif()
 endforeach()
+
+set(SMALL_SOURCES ${APP_SOURCES})
+list(FILTER SMALL_SOURCES EXCLUDE REGEX "(serve|worker|simulate)_command\\.cpp$")
+add_executable(gaitsynth ${SMALL_SOURCES})
+target_link_libraries(gaitsynth PRIVATE gaitsynth_engine_io CLI11::CLI11)
+target_compile_definitions(gaitsynth PRIVATE GAITSYNTH_SERVICE_FORWARD=1)
+if(TARGET gaitsynth_render)
+  target_link_libraries(gaitsynth PRIVATE gaitsynth_render)
+  target_compile_definitions(gaitsynth PRIVATE GAITSYNTH_HAS_RENDER=1)
+endif()
+# only the shared libraries its own code calls
+target_link_options(gaitsynth PRIVATE -Wl,--as-needed)
+add_dependencies(gaitsynth gaitsynth-service)
 
 if(NOT GAITSYNTH_TESTS)
   return()

@@ -20,6 +20,8 @@ void register_study_command(CLI::App& app, Action& action);     // study
 #ifdef GAITSYNTH_HAS_RENDER
 void register_render_command(CLI::App& app, Action& action);    // render
 #endif
+// The small binary's stand-ins for serve, worker, simulate and export: they run gaitsynth-service.
+void register_service_commands(CLI::App& app, Action& action, int argc, char** argv);
 #ifdef GAITSYNTH_HAS_SERVER
 void register_serve_command(CLI::App& app, Action& action);     // serve
 void register_worker_command(CLI::App& app, Action& action);    // worker

@@ -9,14 +9,19 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Action action;
   register_engine_commands(app, action);
-  register_sim_commands(app, action);
   register_study_command(app, action);
 #ifdef GAITSYNTH_HAS_RENDER
   register_render_command(app, action);
 #endif
+#ifdef GAITSYNTH_SERVICE_FORWARD
+  // the small binary (docs/architecture.md §1): these run gaitsynth-service
+  register_service_commands(app, action, argc, argv);
+#else
+  register_sim_commands(app, action);
 #ifdef GAITSYNTH_HAS_SERVER
   register_serve_command(app, action);
   register_worker_command(app, action);
+#endif
 #endif
   try {
     app.parse(argc, argv);

@@ -21,8 +21,9 @@ COPY . .
 # `rm -rf build`: a build tree copied from a checkout (legacy builder, no .dockerignore) would
 # point CMake at the wrong source directory.
 RUN rm -rf build \
- && GAITSYNTH_TESTS=OFF bash scripts/build.sh --target gaitsynth \
- && ./build/gaitsynth robot > /dev/null
+ && GAITSYNTH_TESTS=OFF bash scripts/build.sh --target gaitsynth --target gaitsynth-service \
+ && ./build/gaitsynth robot > /dev/null \
+ && ./build/gaitsynth serve --help > /dev/null
 
 # ---- runtime: only the libraries the binary links and loads ----------------------------------
 FROM debian:bookworm-slim AS runtime
@@ -36,6 +37,7 @@ RUN groupadd --system --gid 10001 gaitsynth \
       --shell /usr/sbin/nologin gaitsynth \
  && install -d -o 10001 -g 10001 -m 0750 /data
 COPY --from=build /src/build/gaitsynth /usr/local/bin/gaitsynth
+COPY --from=build /src/build/gaitsynth-service /usr/local/bin/gaitsynth-service
 COPY --from=build /src/web/ /usr/local/share/gaitsynth/web/
 COPY docker/entrypoint.sh /usr/local/bin/gaitsynth-entrypoint
 COPY docker/healthcheck.sh /usr/local/bin/gaitsynth-healthcheck

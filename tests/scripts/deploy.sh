@@ -7,7 +7,7 @@
 #    (`install-deps.sh --runtime --list`); plus the image's other rules (Debian 12, non-root USER,
 #    VOLUME, EXPOSE, HEALTHCHECK, token, apt lists removed...), docker/compose.yaml, and the
 #    configuration table of docker/README.md against `gaitsynth serve --help`.
-# 2. Every shared library `ldd` reports for the binary comes from a package of the runtime list
+# 2. Every shared library `ldd` reports for the binaries (gaitsynth, gaitsynth-service) comes from a package of the runtime list
 #    (dpkg -S, scripts/runtime-packages.sh); every other package of the list says why it is there.
 # 3. The runtime stage without Docker: a root holding only the files of the runtime packages (and
 #    what they depend on, as apt would install them) plus what the final stage COPYs, all of it
@@ -275,7 +275,7 @@ in_namespace() {
   nnp="$(awk '/^NoNewPrivs:/ {print $2}' "/proc/$pid/status")"
   proc_root="$(readlink "/proc/$pid/root")"
   if [[ $uids == "$uid $uid $uid $uid" && $caps =~ ^0+$ && $nnp == 1 && $proc_root == "$root" &&
-        $(readlink "/proc/$pid/exe") == "$root/usr/local/bin/gaitsynth" ]]; then
+        $(readlink "/proc/$pid/exe") == "$root/usr/local/bin/gaitsynth-service" ]]; then
     pass "server process: $(tr '\0' ' ' <"/proc/$pid/cmdline")— uid $uid, no capabilities, no_new_privs"
   else
     fail "server process: uids '$uids', CapEff $caps, NoNewPrivs $nnp, root $proc_root," \
@@ -652,9 +652,14 @@ while IFS=$'\x1f' read -r p st prov; do
   [[ $st == ii* ]] && installed[$p]=1
   for v in $(sed -E 's/\([^)]*\)//g; s/,/ /g' <<<"$prov"); do provided_by[$v]="$p"; done
 done < <(dpkg-query -W -f=$'${Package}\x1f${db:Status-Abbrev}\x1f${Provides}\n' "${runtime_list[@]}" 2>/dev/null)
-if ! bash "$src/scripts/runtime-packages.sh" --libraries "$binary" >"$work/libs" 2>"$work/libs.err"; then
-  fail "scripts/runtime-packages.sh: $(cat "$work/libs.err")"
-fi
+# both binaries: gaitsynth, and gaitsynth-service beside it, to which it hands serve, worker,
+# simulate and export (and which links the server's and MuJoCo's libraries)
+: >"$work/libs"
+for b in "$binary" "$(dirname "$binary")/gaitsynth-service"; do
+  if ! bash "$src/scripts/runtime-packages.sh" --libraries "$b" >>"$work/libs" 2>"$work/libs.err"; then
+    fail "scripts/runtime-packages.sh $b: $(cat "$work/libs.err")"
+  fi
+done
 n_libs=0
 while read -r pkg lib; do
   [[ -z $pkg ]] && continue
