@@ -89,3 +89,31 @@ TEST(SweepBudget, EverySpeedOptimalWithoutCoulombFriction) { expect_every_speed_
 
 }  // namespace
 }  // namespace gaitsynth
+
+namespace gaitsynth {
+namespace {
+
+// The default search (24 SS and 12 DS intervals, margins learnt from the dense verification,
+// docs/method.md §12) against the optimum searched on the dense grid itself (128 and 96 intervals,
+// warm-started from it), without Coulomb friction: measured 0.011 % at 0.3 m/s and 0.021 % at 0.4
+// (the README's table has every speed; where the double-support normal force and the knee stops
+// take margins the gap is larger, up to 0.26 %).
+TEST(Accuracy, TheDefaultSearchIsWithinThreeHundredthsOfAPercentOfTheDenseGridOptimum) {
+  for (const double speed : {0.3, 0.4}) {
+    OptimizeRequest fast = rabbit_request(speed);
+    fast.coulomb_friction = false;
+    const OptimizeResult a = optimize(fast);
+    ASSERT_TRUE(a.feasible) << speed;
+    OptimizeRequest dense = fast;
+    dense.solver.ss_intervals = 128;
+    dense.solver.ds_intervals = 96;
+    dense.warm_start = a.parameters;
+    const OptimizeResult b = optimize(dense);
+    ASSERT_TRUE(b.feasible) << speed;
+    EXPECT_LE(a.criterion, b.criterion * (1 + 3e-4)) << speed;
+    EXPECT_GE(a.criterion, b.criterion * (1 - 1e-4)) << speed << ": the dense grid's optimum should be the lower";
+  }
+}
+
+}  // namespace
+}  // namespace gaitsynth
