@@ -108,6 +108,7 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
   if (have_ && std::equal(x, x + kParameterCount, x_cached_.begin())) return e_;
   std::copy(x, x + kParameterCount, x_cached_.begin());
   const Parameters p = to_p(x);
+  evaluated_p_ = p;
   ev_.evaluate_with_gradient(p, e_);
   // Near the edge of the computable region (the optimum of slow gaits lies on f > 0 and α̇ < 0 in
   // SS) the true functions are used a little beyond the limits: projecting there would hand SLSQP
@@ -167,6 +168,25 @@ void NlpProblem::constraints(const std::vector<int>& rows, bool inequality, unsi
   }
 }
 
+void NlpProblem::linear_row_values(unsigned m, double* result, const double* x, double* grad) const {
+  const Parameters dp = to_p(x) - origin_;
+  for (unsigned k = 0; k < m; ++k) {
+    const LinearRow& row = linear_rows_[k];
+    result[k] = row.value + row.gradient.dot(dp.transpose());
+    if (grad) {
+      Eigen::Map<Eigen::Matrix<double, 1, kParameterCount>> g(grad + k * kParameterCount);
+      g = row.gradient * T_;
+    }
+  }
+}
+
+bool NlpProblem::linear_rows_hold(const Parameters& p) const {
+  const Parameters dp = p - origin_;
+  for (const LinearRow& row : linear_rows_)
+    if (row.value + row.gradient.dot(dp.transpose()) > kSearchTolerance) return false;
+  return true;
+}
+
 // The box lo ≤ p ≤ hi as 2·18 linear rows in x, each in the parameter's scale.
 void NlpProblem::box_rows(unsigned m, double* result, const double* x, double* grad) const {
   const Parameters p = to_p(x);
@@ -182,6 +202,12 @@ void NlpProblem::box_rows(unsigned m, double* result, const double* x, double* g
 }
 
 void NlpProblem::attach(nlopt::opt& opt) {
+  if (!linear_rows_.empty())
+    opt.add_inequality_mconstraint(
+        [](unsigned m, double* r, unsigned, const double* x, double* g, void* d) {
+          static_cast<const NlpProblem*>(d)->linear_row_values(m, r, x, g);
+        },
+        this, std::vector<double>(linear_rows_.size(), kSolverInequalityTolerance));
   if (have_box_) {
     if (!preconditioned_) {
       std::vector<double> xlo(kParameterCount), xhi(kParameterCount);
@@ -222,15 +248,17 @@ bool NlpProblem::within_tolerance(const Evaluation& e) const {
     if (e.g[r] + row_margin_[r] > kSearchTolerance) return false;
   for (int r : equality_rows_)
     if (std::abs(e.g[r] + row_margin_[r]) > kSearchTolerance) return false;
-  return true;
+  return &e != &e_ || linear_rows_hold(evaluated_p_);
 }
 
 Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
   if (equality_rows_.empty()) return p0;
   const int m = static_cast<int>(equality_rows_.size());
   Evaluation e = ev_.make_evaluation();
-  ev_.evaluate_with_gradient(p0, e);
-  const bool held = e.defined && within_tolerance(e);
+  // the cached evaluation is p0's when SLSQP ended there (the usual case): no need to repeat it
+  if (have_ && evaluated_p_ == p0) e = e_;
+  else ev_.evaluate_with_gradient(p0, e);
+  const bool held = e.defined && within_tolerance(e) && linear_rows_hold(p0);
   Parameters p = p0;
   for (int step = 0; step < steps; ++step) {
     Eigen::VectorXd h(m);
@@ -248,7 +276,7 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
     ++evaluations_;
     if (on_evaluation) on_evaluation(e, evaluations_);
   }
-  if (held && !(e.defined && within_tolerance(e))) return p0;
+  if (held && !(e.defined && within_tolerance(e) && linear_rows_hold(p))) return p0;
   return p;
 }
 

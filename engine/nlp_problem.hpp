@@ -33,6 +33,14 @@ class NlpProblem {
   NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode mode, double margin, double criterion_scale,
              int max_level = 4);
 
+  // Rows linear in p, value + gradient·(p − origin) ≤ 0: the dense verification's own rows near
+  // activity, linearized where the stage starts (docs/method.md §12).
+  struct LinearRow {
+    Eigen::Matrix<double, 1, kParameterCount> gradient;
+    double value = 0;
+  };
+  void set_linear_rows(std::vector<LinearRow> rows) { linear_rows_ = std::move(rows); }
+
   // Per-row margins (rows ≤ −margin), learned from the dense verification (engine/semi_infinite.hpp):
   // they absorb what the search grid cannot see between its nodes. An equality's margin is a signed
   // offset (row + offset = 0).
@@ -60,6 +68,7 @@ class NlpProblem {
   double objective(const double* x, double* grad);
   void constraints(const std::vector<int>& rows, bool inequality, unsigned m, double* result, const double* x,
                    double* grad);
+  void linear_row_values(unsigned m, double* result, const double* x, double* grad) const;
   // Hands objective and constraints (the current working set) to `opt`.
   void attach(nlopt::opt& opt);
 
@@ -69,7 +78,8 @@ class NlpProblem {
   // the steps would leave a row outside kSearchTolerance that held there before.
   Parameters settle_equalities(const Parameters& p, int steps = 2);
 
-  // Every row within its margin, to kSearchTolerance.
+  // Every row within its margin, to kSearchTolerance; for the problem's own cached evaluation (what
+  // evaluate() returns), the linear rows too, at the point it was made at.
   bool within_tolerance(const Evaluation& e) const;
   // The best point seen that satisfied every row (SLSQP's last iterate need not be it).
   std::optional<Parameters> best_feasible() const;
@@ -88,6 +98,7 @@ class NlpProblem {
  private:
   void check_stop() const;
   void box_rows(unsigned m, double* result, const double* x, double* grad) const;
+  bool linear_rows_hold(const Parameters& p) const;
   void project(const Parameters& p0);
 
   const GaitEvaluator& ev_;
@@ -96,6 +107,8 @@ class NlpProblem {
   ParameterMatrix T_, T_inverse_;  // p = origin + T x
   bool preconditioned_ = false;
   Parameters box_lo_, box_hi_;
+  std::vector<LinearRow> linear_rows_;
+  Parameters evaluated_p_ = Parameters::Zero();  // where e_ was evaluated
   bool have_box_ = false;
   Mode mode_;
   double margin_, c_scale_;

@@ -6,6 +6,16 @@ namespace gaitsynth {
 
 namespace {
 
+// A clearance row this close to a phase end is zero by construction: the foot and the bound both
+// meet the ground there.
+// Scaled change of a row per scaled parameter below which p cannot move it.
+constexpr double kImmovableSlope = 1e-6;
+
+bool next_to_phase_end(const ChebyshevRule& rule, int node) {
+  const double s = 0.5 * (1.0 - rule.x()[node]);
+  return s < 0.05 || s > 0.95;
+}
+
 // Where the rows of a per-node group sit: node-major, SS nodes first (`per_ss` rows each, the
 // first `skip` and last `skip` nodes left out), then DS nodes (`per_ds` rows each).
 struct NodeRows {
@@ -80,15 +90,11 @@ void add_verification_margins(const GaitEvaluator& search, const GaitEvaluator& 
     const NodeRows sr{g, nss, nds}, dr{d, dss, dds};
     const bool clearance = static_cast<int>(gi) == GaitEvaluator::kSwingClearance;
     if (g.per_ss_node > 0) {
-      const Eigen::VectorXd& x = search.ss_rule().x();
       phase_margins(
           search.ss_rule(), dense.ss_rule(), g.per_ss_node, dense_values, threshold, pad,
           [&](int k, int sub) { return sr.has_ss_node(k) ? sr.ss_row(k, sub) : -1; },
           [&](int j, int sub) { return dr.has_ss_node(j) ? dr.ss_row(j, sub) : -1; },
-          [&](int k) {
-            const double s = 0.5 * (1.0 - x[k]);
-            return clearance && (s < 0.05 || s > 0.95);
-          },
+          [&](int k) { return clearance && next_to_phase_end(search.ss_rule(), k); },
           row_margins);
     }
     if (g.per_ds_node > 0)
@@ -96,6 +102,36 @@ void add_verification_margins(const GaitEvaluator& search, const GaitEvaluator& 
           search.ds_rule(), dense.ds_rule(), g.per_ds_node, dense_values, threshold, pad,
           [&](int k, int sub) { return sr.ds_row(k, sub); }, [&](int j, int sub) { return dr.ds_row(j, sub); },
           [](int) { return false; }, row_margins);
+  }
+}
+
+std::vector<NlpProblem::LinearRow> linearized_dense_rows(const GaitEvaluator& dense_evaluator, const Evaluation& dense,
+                                                         double band, double pad) {
+  std::vector<NlpProblem::LinearRow> rows;
+  const std::vector<ConstraintGroup>& groups = dense_evaluator.layout().groups;
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    const ConstraintGroup& g = groups[gi];
+    if (g.kind == ConstraintKind::kEquality) continue;
+    const bool clearance = static_cast<int>(gi) == GaitEvaluator::kSwingClearance;
+    for (int row = g.first_row; row < g.first_row + g.rows; ++row) {
+      if (clearance && next_to_phase_end(dense_evaluator.ss_rule(), row - g.first_row + 1)) continue;
+      if (!(dense.g[row] > -band)) continue;
+      // a row that p cannot move (zero by construction, its gradient rounding) would only make
+      // the linear rows inconsistent
+      const double slope = dense.jacobian.row(row).cwiseProduct(parameter_scales().transpose()).norm();
+      if (slope < kImmovableSlope) continue;
+      rows.push_back({dense.jacobian.row(row), dense.g[row] + pad});
+    }
+  }
+  return rows;
+}
+
+void add_equality_offsets(const GaitEvaluator& search, const GaitEvaluator& dense, const Eigen::VectorXd& dense_values,
+                          std::vector<double>& offsets) {
+  for (size_t gi = 0; gi < search.layout().groups.size(); ++gi) {
+    const ConstraintGroup& g = search.layout().groups[gi];
+    if (g.kind == ConstraintKind::kEquality && g.rows == 1)
+      offsets[g.first_row] += dense_values[dense.layout().groups[gi].first_row];
   }
 }
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "engine/gait.hpp"
+#include "engine/nlp_problem.hpp"
 
 namespace gaitsynth {
 
@@ -19,5 +20,19 @@ namespace gaitsynth {
 // the nearest row inward takes theirs.
 void add_verification_margins(const GaitEvaluator& search, const GaitEvaluator& dense, const Eigen::VectorXd& dense_values, double tolerance,
                               std::vector<double>& row_margins);
+
+// The exchange step: every inequality row of the dense, exact evaluation `dense` (with its Jacobian)
+// above −band, as a row linear in the parameters for the search problem — the dense constraint
+// itself, to first order, instead of a margin on a node near it — held `pad` inside its limit so
+// that the linearization's own error (a few 1e-5 after one step) does not cost another round.
+// Clearance rows next to the phase ends are left out (zero by construction, their gradients
+// rounding).
+std::vector<NlpProblem::LinearRow> linearized_dense_rows(const GaitEvaluator& dense_evaluator, const Evaluation& dense,
+                                                         double band, double pad);
+
+// Adds to the one-row equalities' offsets (row + offset = 0) the signed dense value: what the
+// search grid's quadrature misses (the SS duration of a slow gait). Other rows are left as they are.
+void add_equality_offsets(const GaitEvaluator& search, const GaitEvaluator& dense, const Eigen::VectorXd& dense_values,
+                          std::vector<double>& offsets);
 
 }  // namespace gaitsynth

@@ -21,6 +21,13 @@ const bool kDebugStages = std::getenv("GAITSYNTH_DEBUG_OPT") != nullptr;
 
 // Rounds of verification-driven group margins on the search grid.
 constexpr int kMarginRounds = 3;
+// Exchange rounds, and how close to its limit (scaled rows) a dense row must be to join the search
+// linearized (the rows further inside are left to the search grid's own rows).
+constexpr int kExchangeRounds = 3;
+constexpr double kExchangeBand = 0.01;
+// Each linearized row is held this far inside its limit (scaled): with 0 the warm start of 0.3 m/s
+// took a second round (66 evaluations), with 3e-5 one (49), for 0.004 % of C_Γ; 1e-4 cost 0.01 %.
+constexpr double kExchangePad = 3 * kConstraintTolerance;
 // Smoothing of the last polish: small enough that the exact law's verification agrees within
 // tolerance, large enough that SLSQP still sees a differentiable problem.
 constexpr double kPolishSmoothing = 0.005;
@@ -71,7 +78,7 @@ EvaluationSettings StagePipeline::search_settings(double smoothing, int ss_inter
 // `trust` > 0 keeps every scaled variable within ±trust of the start (refinement stages).
 StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode,
                                      int level, double trust, const std::vector<double>* row_margins,
-                                     double floor) {
+                                     double floor, const std::vector<NlpProblem::LinearRow>* linear_rows) {
   const bool full = mode == NlpProblem::Mode::kFull;
   const Robot& robot = request_.robot;
   double c_scale = 0.1 * std::pow(robot.total_mass() * robot.gravity * robot.leg_length(), 2);
@@ -89,6 +96,7 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
   }
   NlpProblem problem(ev, start_p, mode, full ? 0.0 : kReachLevelMargin, c_scale, level);
   if (row_margins) problem.set_row_margins(*row_margins);
+  if (linear_rows) problem.set_linear_rows(*linear_rows);
   if (start_defined && floor > 0) problem.precondition(e0.gauss_newton, floor);
   if (start_defined) problem.set_last_defined(start_p);
   problem.should_stop = [this] { return stop_requested(); };
@@ -177,7 +185,7 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
   if (problem.preconditioned() && !out.cancelled && !out.timed_out) {
     const Evaluation& end = problem.evaluate(problem.to_x(out.p).data());
     if (!end.defined || !(end.criterion <= kPreconditionedRiseLimit * e0.criterion)) {
-      StageResult plain = run_stage(ev, start_p, mode, level, trust, row_margins, 0.0);
+      StageResult plain = run_stage(ev, start_p, mode, level, trust, row_margins, 0.0, linear_rows);
       plain.evaluations += out.evaluations;
       return plain;
     }
@@ -251,26 +259,55 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     if (last.cancelled || last.timed_out) return finish(p, r, last);
   }
   Evaluation search_at_p;  // the search grid's evaluation of the point the margin rounds end at
-  // Semi-infinite constraints: what the dense, exact verification finds between two search nodes
-  // becomes a margin of the rows around it on the search grid, and the search resumes there.
+  // Semi-infinite constraints (docs/method.md §12 item 4). First by exchange: the dense, exact
+  // verification's own rows near activity, linearized at p, join the search problem and the search
+  // resumes, until the verification holds. Where that does not reach it (kinks of the exact
+  // Coulomb law in a linearized row), from where it began: what the verification finds between two
+  // search nodes becomes a margin of the rows around it on the search grid.
   {
     const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
-    std::vector<double> group_values, row_margins(ev.layout().rows, 0.0);
+    std::vector<double> group_values;
     search_at_p = ev.make_evaluation();
+    const auto report = [&](const char* how, int round) {
+      if (!kDebugStages) return;
+      for (size_t g = 0; g < group_values.size(); ++g)
+        if (group_values[g] > 0)
+          std::fprintf(stderr, "  %s round %d: %s %.3g\n", how, round, verifier_.layout().groups[g].name.c_str(),
+                       group_values[g]);
+    };
+    const Parameters p_search = p;
+    const StageResult last_search = last;
+    std::vector<double> offsets(ev.layout().rows, 0.0);  // the equalities' offsets only
     for (int round = 0;; ++round) {
       verify(p, r, &group_values);
-      if (kDebugStages)
-        for (size_t g = 0; g < group_values.size(); ++g)
-          if (group_values[g] > 0)
-            std::fprintf(stderr, "  verification round %d: %s %.3g\n", round, verifier_.layout().groups[g].name.c_str(),
-                         group_values[g]);
-      if (r.feasible || round == kMarginRounds) break;
-      add_verification_margins(ev, verifier_, verified_.g, kConstraintTolerance, row_margins);
-      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
+      report("exchange", round);
+      if (r.feasible || round == kExchangeRounds) break;
+      add_equality_offsets(ev, verifier_, verified_.g, offsets);
+      verifier_.evaluate_with_gradient(p, verified_);  // its values are the verification's at p
+      const std::vector<NlpProblem::LinearRow> rows =
+          linearized_dense_rows(verifier_, verified_, kExchangeBand, kExchangePad);
+      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &offsets,
+                                      kDefaultPreconditionerFloor, &rows);
       r.iterations += s.evaluations;
       if (s.cancelled || s.timed_out) return finish(s.p, r, s);
       p = s.p;
       last = s;
+    }
+    if (!r.feasible) {
+      p = p_search;
+      last = last_search;
+      std::vector<double> row_margins(ev.layout().rows, 0.0);
+      for (int round = 0;; ++round) {
+        verify(p, r, &group_values);
+        report("margin", round);
+        if (r.feasible || round == kMarginRounds) break;
+        add_verification_margins(ev, verifier_, verified_.g, kConstraintTolerance, row_margins);
+        const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
+        r.iterations += s.evaluations;
+        if (s.cancelled || s.timed_out) return finish(s.p, r, s);
+        p = s.p;
+        last = s;
+      }
     }
     ev.evaluate(p, search_at_p);
   }

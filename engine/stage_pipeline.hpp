@@ -39,7 +39,8 @@ class StagePipeline {
  private:
   StageResult run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode, int level,
                         double trust = 0, const std::vector<double>* row_margins = nullptr,
-                        double floor = kDefaultPreconditionerFloor);
+                        double floor = kDefaultPreconditionerFloor,
+                        const std::vector<NlpProblem::LinearRow>* linear_rows = nullptr);
   void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr);
   OptimizeResult finish(const Parameters& p, OptimizeResult& r, const StageResult& s);
   double remaining() const;

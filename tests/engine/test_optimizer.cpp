@@ -101,11 +101,13 @@ TEST(Optimizer, OptimumIsALocalMinimum) {
   std::mt19937_64 rng(42);
   std::normal_distribution<double> n(0, 1);
   int tested = 0;
-  for (int trial = 0; trial < 200 && tested < 15; ++trial) {
+  // The optimum lies on the dense grid's active constraints (docs/method.md §12): most random
+  // directions leave them at once, so small steps too.
+  for (int trial = 0; trial < 400 && tested < 15; ++trial) {
     Parameters dir;
     for (int i = 0; i < kParameterCount; ++i) dir[i] = n(rng);
     dir.normalize();
-    for (double h : {1e-4, 1e-3}) {
+    for (double h : {1e-5, 1e-4, 1e-3}) {
       Parameters p = r.parameters + h * dir;
       make_consistent(ev, p, true);  // back onto the two equalities
       ev.evaluate(p, e);

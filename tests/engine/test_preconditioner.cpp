@@ -203,3 +203,76 @@ TEST(VerificationMargins, DefiningGroupsCountFromZeroAndEqualitiesTakeTheSignedV
 
 }  // namespace
 }  // namespace gaitsynth::test
+
+namespace gaitsynth::test {
+namespace {
+
+// --- the exchange: dense rows linearized into the search -------------------------------------------
+
+TEST(Exchange, LinearRowsAreTheirValueAndGradientThroughTheVariables) {
+  Fixture f;
+  Evaluation e = f.ev.make_evaluation();
+  f.ev.evaluate_with_gauss_newton(f.p, e);
+  NlpProblem problem(f.ev, f.p, NlpProblem::Mode::kFull, 0.0, 100.0);
+  problem.precondition(e.gauss_newton, 1e-3);
+  NlpProblem::LinearRow row;
+  for (int i = 0; i < kParameterCount; ++i) row.gradient[i] = 0.1 * (i + 1) / parameter_scale()[i];
+  row.value = -0.25;
+  problem.set_linear_rows({row});
+  std::mt19937_64 rng(9);
+  const Parameters q = perturbed(f.p, 0.05, rng);
+  const std::vector<double> x = problem.to_x(q);
+  double value = 0;
+  std::vector<double> grad(kParameterCount);
+  problem.linear_row_values(1, &value, x.data(), grad.data());
+  EXPECT_NEAR(value, -0.25 + row.gradient.dot((q - f.p).transpose()), 1e-12);
+  for (int i : {0, 7, 17}) {
+    std::vector<double> xp = x, xm = x;
+    xp[i] += 1e-6;
+    xm[i] -= 1e-6;
+    double vp = 0, vm = 0;
+    problem.linear_row_values(1, &vp, xp.data(), nullptr);
+    problem.linear_row_values(1, &vm, xm.data(), nullptr);
+    EXPECT_NEAR(grad[i], (vp - vm) / 2e-6, 1e-7) << i;
+  }
+}
+
+TEST(Exchange, TakesTheDenseRowsNearTheirLimitsButNotTheImmovableOnes) {
+  Grids g;
+  Evaluation dense = g.dense.make_evaluation();
+  dense.g = g.satisfied();
+  dense.jacobian.setZero();
+  const int torque = g.dense_group(GaitEvaluator::kTorqueLeg1Knee).first_row + 40;
+  const int inside = g.dense_group(GaitEvaluator::kTorqueLeg1Hip).first_row + 40;
+  const int flat = g.dense_group(GaitEvaluator::kFrictionConeDs).first_row + 3;
+  const int clearance_end = g.dense_group(GaitEvaluator::kSwingClearance).first_row;  // s ≈ 0.0002
+  const int clearance_mid = g.dense_group(GaitEvaluator::kSwingClearance).first_row + 63;
+  dense.g[torque] = 0.004, dense.jacobian(torque, 2) = 1.0;
+  dense.g[inside] = -0.02, dense.jacobian(inside, 2) = 1.0;  // outside the band
+  dense.g[flat] = 0.0;                                        // no gradient: zero by construction
+  dense.g[clearance_end] = 0.001, dense.jacobian(clearance_end, 5) = 1.0;
+  dense.g[clearance_mid] = -0.005, dense.jacobian(clearance_mid, 5) = 1.0;
+  const std::vector<NlpProblem::LinearRow> rows = linearized_dense_rows(g.dense, dense, 0.01, 3e-5);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_DOUBLE_EQ(rows[0].value, 0.004 + 3e-5);
+  EXPECT_EQ(rows[0].gradient[2], 1.0);
+  EXPECT_DOUBLE_EQ(rows[1].value, -0.005 + 3e-5);
+  EXPECT_EQ(rows[1].gradient[5], 1.0);
+}
+
+TEST(Exchange, EqualityOffsetsAreTheSignedDenseValues) {
+  Grids g;
+  Eigen::VectorXd dense = g.satisfied();
+  dense[g.dense_group(GaitEvaluator::kSpeed).first_row] = 2e-5;
+  dense[g.dense_group(GaitEvaluator::kSsEndVelocity).first_row] = -1e-6;
+  dense[g.dense_group(GaitEvaluator::kTorqueLeg1Knee).first_row] = 0.5;  // an inequality: ignored
+  std::vector<double> offsets(g.search.layout().rows, 0.0);
+  offsets[g.search_group(GaitEvaluator::kSpeed).first_row] = 1e-5;
+  add_equality_offsets(g.search, g.dense, dense, offsets);
+  EXPECT_DOUBLE_EQ(offsets[g.search_group(GaitEvaluator::kSpeed).first_row], 3e-5);
+  EXPECT_DOUBLE_EQ(offsets[g.search_group(GaitEvaluator::kSsEndVelocity).first_row], -1e-6);
+  EXPECT_EQ(rows_with_margin(offsets).size(), 2u);
+}
+
+}  // namespace
+}  // namespace gaitsynth::test

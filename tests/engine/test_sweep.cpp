@@ -66,9 +66,10 @@ namespace {
 
 // Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
 // evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep with the
-// preconditioned search, docs/method.md §12, measured at most 144 per point from 0.15 m/s up with
-// Coulomb friction and 160 without; 891 and 263 at 0.1 m/s, whose optimum presses f > 0 and α̇ < 0
-// and, with friction, takes the dense polish; before preconditioning: 559 and 2244).
+// preconditioned search and the exchange of the dense rows, docs/method.md §12, measured at most
+// 146 per point from 0.15 m/s up with Coulomb friction and 99 without; 1535 and 253 at 0.1 m/s,
+// whose optimum presses f > 0 and α̇ < 0 and, with friction, takes the dense polish; before
+// preconditioning: 559 and 2244).
 void expect_every_speed_optimal_within_budget(bool coulomb) {
   OptimizeRequest base;
   base.robot = rabbit();
@@ -78,7 +79,7 @@ void expect_every_speed_optimal_within_budget(bool coulomb) {
   const std::vector<OptimizeResult> s = sweep(base, speeds, {}, nullptr, 2);
   ASSERT_EQ(s.size(), speeds.size());
   for (size_t i = 0; i < s.size(); ++i) {
-    const long budget = speeds[i] < 0.125 ? 1500 : 300;
+    const long budget = speeds[i] < 0.125 ? 2000 : 300;
     EXPECT_EQ(s[i].status, OptimizeStatus::kOptimal) << speeds[i] << ": " << io::status_name(s[i].status);
     EXPECT_LE(s[i].evaluations, budget) << speeds[i];
   }
@@ -93,13 +94,13 @@ TEST(SweepBudget, EverySpeedOptimalWithoutCoulombFriction) { expect_every_speed_
 namespace gaitsynth {
 namespace {
 
-// The default search (24 SS and 12 DS intervals, margins learnt from the dense verification,
+// The default search (24 SS and 12 DS intervals, the dense verification's rows exchanged into it,
 // docs/method.md §12) against the optimum searched on the dense grid itself (128 and 96 intervals,
-// warm-started from it), without Coulomb friction: measured 0.011 % at 0.3 m/s and 0.021 % at 0.4
-// (the README's table has every speed; where the double-support normal force and the knee stops
-// take margins the gap is larger, up to 0.26 %).
-TEST(Accuracy, TheDefaultSearchIsWithinThreeHundredthsOfAPercentOfTheDenseGridOptimum) {
-  for (const double speed : {0.3, 0.4}) {
+// warm-started from it), without Coulomb friction: measured 0.0025 % at 0.3 m/s, 0.006 % at 0.5 and
+// 0.011 % at 0.65 (the README's table has every speed; with margins instead of the exchange the
+// gap was 0.011 %, 0.10 % and 0.22 %).
+TEST(Accuracy, TheDefaultSearchIsWithinTwoHundredthsOfAPercentOfTheDenseGridOptimum) {
+  for (const double speed : {0.3, 0.5, 0.65}) {
     OptimizeRequest fast = rabbit_request(speed);
     fast.coulomb_friction = false;
     const OptimizeResult a = optimize(fast);
@@ -110,7 +111,7 @@ TEST(Accuracy, TheDefaultSearchIsWithinThreeHundredthsOfAPercentOfTheDenseGridOp
     dense.warm_start = a.parameters;
     const OptimizeResult b = optimize(dense);
     ASSERT_TRUE(b.feasible) << speed;
-    EXPECT_LE(a.criterion, b.criterion * (1 + 3e-4)) << speed;
+    EXPECT_LE(a.criterion, b.criterion * (1 + 2e-4)) << speed;
     EXPECT_GE(a.criterion, b.criterion * (1 - 1e-4)) << speed << ": the dense grid's optimum should be the lower";
   }
 }
