@@ -409,8 +409,9 @@ TEST(ServerSimulation, KilledWhileSimulatingTheJobRunsAgainAfterTheRestart) {
   {
     auto c = server.client();
     gait_id = optimized(c).id;
-    // 10 half steps at a 0.2 ms step: about 50 000 physics steps
-    id = submit(c, {{"half_steps", 10}, {"timestep", 2e-4}}, path_of(gait_id, "/simulations"))["id"];
+    // 20 half steps at a 0.1 ms step: about 190 000 physics steps, a second or more of CPU, so that
+    // the kill lands while it runs (10 half steps at 0.2 ms once finished between the two)
+    id = submit(c, {{"half_steps", 20}, {"timestep", 1e-4}}, path_of(gait_id, "/simulations"))["id"];
     ASSERT_EQ(wait_for(c, id, {"running", "succeeded", "failed"}, 30s)["status"], "running");
   }
   server.kill9();
@@ -420,7 +421,7 @@ TEST(ServerSimulation, KilledWhileSimulatingTheJobRunsAgainAfterTheRestart) {
   ASSERT_EQ(done["status"], "succeeded") << done.dump();
   EXPECT_EQ(done["attempts"], 2);
   EXPECT_EQ(done["kind"], "simulation");
-  EXPECT_EQ(done["result_summary"]["half_steps_completed"], 10);
+  EXPECT_EQ(done["result_summary"]["half_steps_completed"], 20);
   EXPECT_EQ(done["result_summary"]["source_job"], gait_id);
 }
 
