@@ -22,8 +22,12 @@ TEST(ServerFlow, SubmitProgressResultTrajectoryCancelDelete) {
   ServerProcess server({"--workers", "2"});
   auto c = server.client();
 
-  // submit: 202, Location, the job document
-  auto res = post_json(c, "/v1/jobs", normal_job());
+  // submit: 202, Location, the job document. Several starting points: long enough (about half a
+  // second) for the polling below to see the job running with its progress, however fast one
+  // optimization is.
+  json job = normal_job();
+  job["solver"]["multistart"] = 8;
+  auto res = post_json(c, "/v1/jobs", job);
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 202) << res->body;
   const json created = json::parse(res->body);
@@ -31,7 +35,7 @@ TEST(ServerFlow, SubmitProgressResultTrajectoryCancelDelete) {
   EXPECT_EQ(res->get_header_value("Location"), "/v1/jobs/" + id);
   EXPECT_EQ(created["kind"], "optimize");
   EXPECT_TRUE(created["status"] == "queued" || created["status"] == "running");
-  EXPECT_EQ(created["request"], normal_job());
+  EXPECT_EQ(created["request"], job);
   EXPECT_TRUE(created["created_at"].is_string());
 
   // progress while it runs, by polling
