@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef GAITSYNTH_SERVICE_FORWARD
   // the small binary (docs/architecture.md §1): these run gaitsynth-service
-  register_service_commands(app, action, argc, argv);
+  register_service_commands(app, action, argv);
 #else
   register_sim_commands(app, action);
 #ifdef GAITSYNTH_HAS_SERVER

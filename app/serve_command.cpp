@@ -20,7 +20,7 @@ void register_serve_command(CLI::App& app, Action& action) {
   auto options = std::make_shared<std::vector<Option>>();
   for (const server::ConfigField& f : server::config_fields()) options->push_back({&f, "", nullptr});
 
-  CLI::App* serve = app.add_subcommand("serve", "run the HTTP job service (docs/api.md §4); see server/README.md");
+  CLI::App* serve = app.add_subcommand("serve", kServeSummary);
   const server::ServerConfig defaults;
   for (Option& o : *options) {
     std::string help = o.field->description;

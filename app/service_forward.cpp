@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -29,20 +28,16 @@ std::string service_binary() {
 
 }  // namespace
 
-void register_service_commands(CLI::App& app, Action& action, int argc, char** argv) {
+void register_service_commands(CLI::App& app, Action& action, char** argv) {
   const char* commands[][2] = {
-      {"serve", "run the HTTP job service (docs/api.md §4); see server/README.md"},
-      {"worker", "take jobs from a shared PostgreSQL queue and run them (docs/scale-out.md)"},
-      {"simulate", "closed-loop MuJoCo simulation of a gait (exit 0 walks, 1 falls)"},
-      {"export", "the gait as virtual constraints, or the robot as MuJoCo MJCF"}};
+      {"serve", kServeSummary}, {"worker", kWorkerSummary}, {"simulate", kSimulateSummary}, {"export", kExportSummary}};
   for (const auto& [name, description] : commands) {
     CLI::App* cmd = app.add_subcommand(name, std::string(description) + " [gaitsynth-service]");
     cmd->set_help_flag();  // `--help` goes to the service binary, which knows the options
     cmd->prefix_command();
     cmd->allow_extras();
-    cmd->callback([&action, argc, argv] {
-      action = [argc, argv]() -> int {
-        (void)argc;
+    cmd->callback([&action, argv] {
+      action = [argv]() -> int {
         const std::string binary = service_binary();
         execvp(binary.c_str(), argv);  // argv[0] stays "gaitsynth": usage lines read as the user typed
         std::cerr << "gaitsynth: cannot run " << binary << ": " << std::strerror(errno)

@@ -64,7 +64,7 @@ void register_sim_commands(CLI::App& app, Action& action) {
     double kp = -1, kd = -1;
   };
   auto a = std::make_shared<SimulateArgs>();
-  CLI::App* cmd = app.add_subcommand("simulate", "closed-loop MuJoCo simulation of a gait (exit 0 walks, 1 falls)");
+  CLI::App* cmd = app.add_subcommand("simulate", kSimulateSummary);
   cmd->add_option("--result", a->result, "gaitsynth.result/1 document")->required();
   cmd->add_option("--half-steps", a->half_steps, "half steps to walk")->check(CLI::Range(1, 200));
   cmd->add_option("--push", a->pushes, "horizontal push at the hip, IMPULSE@TIME in N s @ s (repeatable)");
@@ -146,7 +146,7 @@ void register_sim_commands(CLI::App& app, Action& action) {
     bool virtual_constraints = false, mjcf = false;
   };
   auto e = std::make_shared<ExportArgs>();
-  CLI::App* ex = app.add_subcommand("export", "the gait as virtual constraints, or the robot as MuJoCo MJCF");
+  CLI::App* ex = app.add_subcommand("export", kExportSummary);
   ex->add_flag("--virtual-constraints", e->virtual_constraints, "gaitsynth.virtual_constraints/1 of --result");
   ex->add_flag("--mjcf", e->mjcf, "the MJCF model of --robot (default RABBIT) or of --result's robot");
   ex->add_option("--result", e->result, "gaitsynth.result/1 document");

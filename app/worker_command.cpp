@@ -76,7 +76,7 @@ int run_worker(const WorkerSettings& s) {
 
 void register_worker_command(CLI::App& app, Action& action) {
   auto s = std::make_shared<WorkerSettings>();
-  CLI::App* cmd = app.add_subcommand("worker", "take jobs from a shared PostgreSQL queue and run them (docs/scale-out.md)");
+  CLI::App* cmd = app.add_subcommand("worker", kWorkerSummary);
   cmd->add_option("--store", s->store, "PostgreSQL URL of the shared store (as `serve --store`)")
       ->envname("GAITSYNTH_STORE")
       ->required()

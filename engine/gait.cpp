@@ -60,10 +60,10 @@ struct GaitEvaluator::Work {
   bool gauss_newton = false;  // also the residuals of C_Γ and their 2 JᵀJ (S = AD only)
   int residual = 0;
 
-  // The node's four squared torques enter C_Γ with the factor c (weight · dt/dx / d).
+  // The node's four squared torques enter C_Γ with the factor c (weight · dt/dx / d). Called only
+  // when `gauss_newton` is asked for: c is a dual number, not free on the gradient's hot path.
   void add_residuals(const Vec4<S>& tau_motor, const S& c) {
     if constexpr (!std::is_same_v<S, double>) {
-      if (!gauss_newton) return;
       using std::sqrt;
       const S root = sqrt(c);
       for (int j = 0; j < 4; ++j) {
@@ -239,7 +239,7 @@ struct GaitEvaluator::Work {
       const double w = rs.weights()[k];
       ss_time += w * half / (-alpha_dot);
       ss_cost += w * half * st.tau_motor.squaredNorm() / (-alpha_dot);
-      add_residuals(st.tau_motor, w * half / (-alpha_dot) / g.d);
+      if (gauss_newton) add_residuals(st.tau_motor, w * half / (-alpha_dot) / g.d);
       if (k == nss - 1) alpha_dot_end = alpha_dot;
       if (split) smooth_cost += w * split_node(buf.ss_cross, buf.ss_sign, k, st, S(half / (-alpha_dot)));
 
@@ -289,7 +289,7 @@ struct GaitEvaluator::Work {
       put(ev.first_row(kMonotonicDs) + k, st.alpha_dot + lim.min_alpha_rate);  // (17)
       detail::ds_dynamics(m, lim, set, g.d, st);
       ds_cost += (0.5 * rd.weights()[k]) * g.T_ds * st.tau_motor.squaredNorm();
-      add_residuals(st.tau_motor, (0.5 * rd.weights()[k]) * g.T_ds / g.d);
+      if (gauss_newton) add_residuals(st.tau_motor, (0.5 * rd.weights()[k]) * g.T_ds / g.d);
       if (split) smooth_cost += rd.weights()[k] * split_node(buf.ds_cross, buf.ds_sign, k, st, S(0.5 * g.T_ds));
       motor_rows(nss + k, st);
       const int nf = ev.first_row(kNormalForceDs) + 2 * k;

@@ -123,7 +123,7 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
     for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r] + row_margin_[r]));
     std::fprintf(stderr, "  eval %d C=%.9g viol=%.3g defined=%d\n", evaluations_, e_.criterion, worst, e_.defined);
   }
-  if (mode_ == Mode::kFull && e_.defined && within_tolerance(e_) && e_.criterion < best_criterion_) {
+  if (mode_ == Mode::kFull && e_.defined && within_tolerance(e_, p) && e_.criterion < best_criterion_) {
     best_criterion_ = e_.criterion;
     best_p_ = p;
   }
@@ -243,22 +243,24 @@ void NlpProblem::attach(nlopt::opt& opt) {
         this, std::vector<double>(equality_rows_.size(), kSolverEqualityTolerance));
 }
 
-bool NlpProblem::within_tolerance(const Evaluation& e) const {
+bool NlpProblem::within_tolerance(const Evaluation& e, const Parameters& at) const {
   for (int r : all_inequality_rows_)
     if (e.g[r] + row_margin_[r] > kSearchTolerance) return false;
   for (int r : equality_rows_)
     if (std::abs(e.g[r] + row_margin_[r]) > kSearchTolerance) return false;
-  return &e != &e_ || linear_rows_hold(evaluated_p_);
+  return linear_rows_hold(at);
 }
+
+bool NlpProblem::holds(const double* x) { return within_tolerance(evaluate(x), to_p(x)); }
 
 Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
   if (equality_rows_.empty()) return p0;
   const int m = static_cast<int>(equality_rows_.size());
-  Evaluation e = ev_.make_evaluation();
   // the cached evaluation is p0's when SLSQP ended there (the usual case): no need to repeat it
-  if (have_ && evaluated_p_ == p0) e = e_;
-  else ev_.evaluate_with_gradient(p0, e);
-  const bool held = e.defined && within_tolerance(e) && linear_rows_hold(p0);
+  const bool cached = have_ && evaluated_p_ == p0;
+  Evaluation e = cached ? e_ : ev_.make_evaluation();
+  if (!cached) ev_.evaluate_with_gradient(p0, e);
+  const bool held = e.defined && within_tolerance(e, p0);
   Parameters p = p0;
   for (int step = 0; step < steps; ++step) {
     Eigen::VectorXd h(m);
@@ -276,7 +278,7 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
     ++evaluations_;
     if (on_evaluation) on_evaluation(e, evaluations_);
   }
-  if (held && !(e.defined && within_tolerance(e) && linear_rows_hold(p))) return p0;
+  if (held && !(e.defined && within_tolerance(e, p))) return p0;
   return p;
 }
 

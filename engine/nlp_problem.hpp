@@ -1,8 +1,9 @@
 // The optimizer's NLP adapter: one NLopt problem over scaled variables x, p = origin + T x, where T
 // is the diagonal of parameter scales or, when a curvature estimate is given, a preconditioner that
-// makes the criterion's Hessian about the identity in x (docs/method.md §12), with an evaluation cache (objective and constraint callbacks at the same x share one evaluation),
-// the projection (31) for points where the half step cannot be computed, a working set of
-// near-active rows and the best point seen that satisfied every row.
+// makes the criterion's Hessian about the identity in x (docs/method.md §12), with an evaluation
+// cache (objective and constraint callbacks at the same x share one evaluation), the projection
+// (31) for points where the half step cannot be computed, a working set of near-active rows and
+// the best point seen that satisfied every row.
 #pragma once
 
 #include <array>
@@ -78,9 +79,11 @@ class NlpProblem {
   // the steps would leave a row outside kSearchTolerance that held there before.
   Parameters settle_equalities(const Parameters& p, int steps = 2);
 
-  // Every row within its margin, to kSearchTolerance; for the problem's own cached evaluation (what
-  // evaluate() returns), the linear rows too, at the point it was made at.
-  bool within_tolerance(const Evaluation& e) const;
+  // Every row of `e` (evaluated at `at`) within its margin, and every linear row at `at`, to
+  // kSearchTolerance.
+  bool within_tolerance(const Evaluation& e, const Parameters& at) const;
+  // within_tolerance at x, with the (cached) evaluation there.
+  bool holds(const double* x);
   // The best point seen that satisfied every row (SLSQP's last iterate need not be it).
   std::optional<Parameters> best_feasible() const;
 

@@ -6,11 +6,11 @@ namespace gaitsynth {
 
 namespace {
 
-// A clearance row this close to a phase end is zero by construction: the foot and the bound both
-// meet the ground there.
 // Scaled change of a row per scaled parameter below which p cannot move it.
 constexpr double kImmovableSlope = 1e-6;
 
+// A clearance row this close to a phase end is zero by construction: the foot and the bound both
+// meet the ground there.
 bool next_to_phase_end(const ChebyshevRule& rule, int node) {
   const double s = 0.5 * (1.0 - rule.x()[node]);
   return s < 0.05 || s > 0.95;
@@ -72,21 +72,18 @@ void add_verification_margins(const GaitEvaluator& search, const GaitEvaluator& 
   const std::vector<ConstraintGroup>& groups = search.layout().groups;
   const int nss = search.ss_rule().nodes(), nds = search.ds_rule().nodes();
   const int dss = dense.ss_rule().nodes(), dds = dense.ds_rule().nodes();
+  add_equality_offsets(search, dense, dense_values, row_margins);
   for (size_t gi = 0; gi < groups.size(); ++gi) {
     const ConstraintGroup& g = groups[gi];
     const ConstraintGroup& d = dense.layout().groups[gi];
-    if (g.kind == ConstraintKind::kEquality) {
-      if (g.rows == 1) row_margins[g.first_row] += dense_values[d.first_row];
-      continue;
-    }
-    if (g.per_ss_node == 0 && g.per_ds_node == 0) {
-      for (int r = 0; r < g.rows; ++r)
-        if (dense_values[d.first_row + r] > (g.required_for_evaluation ? 0.0 : tolerance))
-          row_margins[g.first_row + r] += dense_values[d.first_row + r] + 2 * tolerance;
-      continue;
-    }
+    if (g.kind == ConstraintKind::kEquality) continue;
     // a defining group must hold exactly for the step to count as defined (docs/method.md §9)
     const double threshold = g.required_for_evaluation ? 0.0 : tolerance, pad = 2 * tolerance;
+    if (g.per_ss_node == 0 && g.per_ds_node == 0) {
+      for (int r = 0; r < g.rows; ++r)
+        if (dense_values[d.first_row + r] > threshold) row_margins[g.first_row + r] += dense_values[d.first_row + r] + pad;
+      continue;
+    }
     const NodeRows sr{g, nss, nds}, dr{d, dss, dds};
     const bool clearance = static_cast<int>(gi) == GaitEvaluator::kSwingClearance;
     if (g.per_ss_node > 0) {

@@ -163,7 +163,7 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
       if (code == nlopt::MAXTIME_REACHED || remaining() <= 0) out.timed_out = true;
       if (cancel_ && cancel_->is_cancelled()) out.cancelled = true;
       if (out.timed_out || out.cancelled || code == nlopt::MAXEVAL_REACHED) break;
-      if (problem.within_tolerance(problem.evaluate(x.data()))) break;
+      if (problem.holds(x.data())) break;
       opt.set_maxtime(remaining());
     }
     if (out.cancelled || out.timed_out || !full) break;
@@ -173,7 +173,7 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
   out.p = problem.to_p(x.data());
   if (full) {
     const Evaluation& e_last = problem.evaluate(x.data());
-    const bool last_ok = e_last.defined && problem.within_tolerance(e_last);
+    const bool last_ok = e_last.defined && problem.holds(x.data());
     const double last_criterion = e_last.criterion;
     const std::optional<Parameters> best = problem.best_feasible();
     if (best && (!last_ok || problem.evaluate(problem.to_x(*best).data()).criterion < last_criterion)) out.p = *best;
@@ -258,7 +258,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     p = last.p;
     if (last.cancelled || last.timed_out) return finish(p, r, last);
   }
-  Evaluation search_at_p;  // the search grid's evaluation of the point the margin rounds end at
+  Evaluation search_at_p;  // the search grid's evaluation of the point the rounds below end at
   // Semi-infinite constraints (docs/method.md §12 item 4). First by exchange: the dense, exact
   // verification's own rows near activity, linearized at p, join the search problem and the search
   // resumes, until the verification holds. Where that does not reach it (kinks of the exact
@@ -266,49 +266,47 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
   // search nodes becomes a margin of the rows around it on the search grid.
   {
     const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
-    std::vector<double> group_values;
     search_at_p = ev.make_evaluation();
-    const auto report = [&](const char* how, int round) {
-      if (!kDebugStages) return;
-      for (size_t g = 0; g < group_values.size(); ++g)
-        if (group_values[g] > 0)
-          std::fprintf(stderr, "  %s round %d: %s %.3g\n", how, round, verifier_.layout().groups[g].name.c_str(),
-                       group_values[g]);
+    // Verification, and while it fails and rounds remain, a search resumed from p by `resume`;
+    // the stage that was stopped (cancel, time limit), if one was.
+    const auto until_verified = [&](const char* how, int rounds, const auto& resume) -> std::optional<StageResult> {
+      std::vector<double> group_values;
+      for (int round = 0;; ++round) {
+        verify(p, r, &group_values);
+        if (kDebugStages)
+          for (size_t g = 0; g < group_values.size(); ++g)
+            if (group_values[g] > 0)
+              std::fprintf(stderr, "  %s round %d: %s %.3g\n", how, round, verifier_.layout().groups[g].name.c_str(),
+                           group_values[g]);
+        if (r.feasible || round == rounds) return std::nullopt;
+        const StageResult s = resume();
+        r.iterations += s.evaluations;
+        if (s.cancelled || s.timed_out) return s;
+        p = s.p;
+        last = s;
+      }
     };
     const Parameters p_search = p;
     const StageResult last_search = last;
     std::vector<double> offsets(ev.layout().rows, 0.0);  // the equalities' offsets only
-    for (int round = 0;; ++round) {
-      verify(p, r, &group_values);
-      report("exchange", round);
-      if (r.feasible || round == kExchangeRounds) break;
+    std::optional<StageResult> stopped = until_verified("exchange", kExchangeRounds, [&] {
       add_equality_offsets(ev, verifier_, verified_.g, offsets);
       verifier_.evaluate_with_gradient(p, verified_);  // its values are the verification's at p
       const std::vector<NlpProblem::LinearRow> rows =
           linearized_dense_rows(verifier_, verified_, kExchangeBand, kExchangePad);
-      const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &offsets,
-                                      kDefaultPreconditionerFloor, &rows);
-      r.iterations += s.evaluations;
-      if (s.cancelled || s.timed_out) return finish(s.p, r, s);
-      p = s.p;
-      last = s;
-    }
-    if (!r.feasible) {
+      return run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &offsets, kDefaultPreconditionerFloor,
+                       &rows);
+    });
+    if (!stopped && !r.feasible) {
       p = p_search;
       last = last_search;
       std::vector<double> row_margins(ev.layout().rows, 0.0);
-      for (int round = 0;; ++round) {
-        verify(p, r, &group_values);
-        report("margin", round);
-        if (r.feasible || round == kMarginRounds) break;
+      stopped = until_verified("margin", kMarginRounds, [&] {
         add_verification_margins(ev, verifier_, verified_.g, kConstraintTolerance, row_margins);
-        const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
-        r.iterations += s.evaluations;
-        if (s.cancelled || s.timed_out) return finish(s.p, r, s);
-        p = s.p;
-        last = s;
-      }
+        return run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
+      });
     }
+    if (stopped) return finish(stopped->p, r, *stopped);
     ev.evaluate(p, search_at_p);
   }
   // Accuracy: where the search grid's smoothed criterion and the dense exact one disagree by more
