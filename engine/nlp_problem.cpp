@@ -115,6 +115,7 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
   // a kinked, first-order model at every step across the edge, and it creeps.
   if (mode_ == Mode::kFull && !e_.computable) project(p);
   if (mode_ == Mode::kFull && e_.computable) last_defined_ = p, have_defined_ = true;
+  apply_correction(p, e_);
   have_ = true;
   ++evaluations_;
   if (kDebugEvaluations) {
@@ -129,6 +130,22 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
   }
   if (on_evaluation) on_evaluation(e_, evaluations_);
   return e_;
+}
+
+void NlpProblem::apply_correction(const Parameters& p, Evaluation& e) const {
+  const Eigen::Matrix<double, 1, kParameterCount> dp = (p - origin_).transpose();
+  e.criterion += correction_.criterion_gradient.dot(dp);
+  e.criterion_gradient += correction_.criterion_gradient;
+  for (size_t k = 0; k < correction_.rows.size(); ++k) {
+    const int r = correction_.rows[k];
+    e.g[r] += correction_.values[k] + correction_.gradients[k].dot(dp);
+    e.jacobian.row(r) += correction_.gradients[k];
+  }
+}
+
+void NlpProblem::evaluate_corrected(const Parameters& p, Evaluation& e) const {
+  ev_.evaluate_with_gradient(p, e);
+  apply_correction(p, e);
 }
 
 void NlpProblem::check_stop() const {
@@ -259,7 +276,7 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
   // the cached evaluation is p0's when SLSQP ended there (the usual case): no need to repeat it
   const bool cached = have_ && evaluated_p_ == p0;
   Evaluation e = cached ? e_ : ev_.make_evaluation();
-  if (!cached) ev_.evaluate_with_gradient(p0, e);
+  if (!cached) evaluate_corrected(p0, e);
   const bool held = e.defined && within_tolerance(e, p0);
   Parameters p = p0;
   for (int step = 0; step < steps; ++step) {
@@ -274,7 +291,7 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
     // least-norm step in the scaled parameters: dx = −Jᵀ (J Jᵀ)⁻¹ h
     const Eigen::VectorXd dx = -J.transpose() * (J * J.transpose()).ldlt().solve(h);
     p += scale_.cwiseProduct(dx);
-    ev_.evaluate_with_gradient(p, e);
+    evaluate_corrected(p, e);
     ++evaluations_;
     if (on_evaluation) on_evaluation(e, evaluations_);
   }

@@ -42,6 +42,19 @@ class NlpProblem {
   };
   void set_linear_rows(std::vector<LinearRow> rows) { linear_rows_ = std::move(rows); }
 
+  // The dense, exact evaluation's first order at the origin less the search grid's, added to the
+  // search grid's criterion (its gradient: a constant changes no optimum) and to its equality rows
+  // (value and gradient): where the two grids differ smoothly (the quadrature of a slow gait's SS
+  // duration, the criterion's), the search's optimum then meets the dense problem's first-order
+  // conditions (docs/method.md §12). Its inequalities are the exchange's linear rows.
+  struct DenseCorrection {
+    Eigen::Matrix<double, 1, kParameterCount> criterion_gradient = Eigen::Matrix<double, 1, kParameterCount>::Zero();
+    std::vector<int> rows;  // equality rows of the search layout
+    std::vector<double> values;
+    std::vector<Eigen::Matrix<double, 1, kParameterCount>> gradients;
+  };
+  void set_dense_correction(DenseCorrection correction) { correction_ = std::move(correction); }
+
   // Per-row margins (rows ≤ −margin), learned from the dense verification (engine/semi_infinite.hpp):
   // they absorb what the search grid cannot see between its nodes. An equality's margin is a signed
   // offset (row + offset = 0).
@@ -103,6 +116,8 @@ class NlpProblem {
   void box_rows(unsigned m, double* result, const double* x, double* grad) const;
   bool linear_rows_hold(const Parameters& p) const;
   void project(const Parameters& p0);
+  void evaluate_corrected(const Parameters& p, Evaluation& e) const;
+  void apply_correction(const Parameters& p, Evaluation& e) const;
 
   const GaitEvaluator& ev_;
   Evaluation e_;
@@ -111,6 +126,7 @@ class NlpProblem {
   bool preconditioned_ = false;
   Parameters box_lo_, box_hi_;
   std::vector<LinearRow> linear_rows_;
+  DenseCorrection correction_;
   Parameters evaluated_p_ = Parameters::Zero();  // where e_ was evaluated
   bool have_box_ = false;
   Mode mode_;

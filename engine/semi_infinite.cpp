@@ -123,6 +123,24 @@ std::vector<NlpProblem::LinearRow> linearized_dense_rows(const GaitEvaluator& de
   return rows;
 }
 
+NlpProblem::DenseCorrection dense_correction(const GaitEvaluator& search, const Evaluation& search_at_p,
+                                             const GaitEvaluator& dense, const Evaluation& dense_at_p) {
+  NlpProblem::DenseCorrection c;
+  c.criterion_gradient = dense_at_p.criterion_gradient - search_at_p.criterion_gradient;
+  for (size_t gi = 0; gi < search.layout().groups.size(); ++gi) {
+    const ConstraintGroup& g = search.layout().groups[gi];
+    if (g.kind != ConstraintKind::kEquality) continue;
+    const int dense_first = dense.layout().groups[gi].first_row;
+    for (int k = 0; k < g.rows; ++k) {
+      const int r = g.first_row + k, d = dense_first + k;
+      c.rows.push_back(r);
+      c.values.push_back(dense_at_p.g[d] - search_at_p.g[r]);
+      c.gradients.push_back(dense_at_p.jacobian.row(d) - search_at_p.jacobian.row(r));
+    }
+  }
+  return c;
+}
+
 void add_equality_offsets(const GaitEvaluator& search, const GaitEvaluator& dense, const Eigen::VectorXd& dense_values,
                           std::vector<double>& offsets) {
   for (size_t gi = 0; gi < search.layout().groups.size(); ++gi) {

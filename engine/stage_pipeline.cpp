@@ -25,9 +25,37 @@ constexpr int kMarginRounds = 3;
 // linearized (the rows further inside are left to the search grid's own rows).
 constexpr int kExchangeRounds = 3;
 constexpr double kExchangeBand = 0.01;
-// Each linearized row is held this far inside its limit (scaled): with 0 the warm start of 0.3 m/s
-// took a second round (66 evaluations), with 3e-5 one (49), for 0.004 % of C_Γ; 1e-4 cost 0.01 %.
-constexpr double kExchangePad = 3 * kConstraintTolerance;
+
+// How far the exchange is carried (docs/method.md §12).
+struct ExchangePolicy {
+  // each linearized row is held this far inside its limit (scaled), for the linearization's own
+  // error (a few 1e-5 after one step)
+  double pad;
+  // the dense criterion's and equalities' gradients replace the search grid's
+  // (NlpProblem::DenseCorrection; the equalities' values are corrected either way)
+  bool correct_gradients;
+  // a round that linearized the dense rows where they were violated by more than this ends a step
+  // away from where they were linearized, at the linearized rows' optimum rather than the dense
+  // problem's: one more round linearizes them there
+  double relinearize_violation;
+};
+
+// Without Coulomb friction every dense row and the criterion are smooth, and the exchange is carried
+// to the dense problem's own optimum: measured from 0.1 to 0.8 m/s (by 0.05) at most 0.006 % above
+// the optimum searched on the dense grid itself, where pad 3e-5, the search grid's criterion and
+// one linearization had left 0.034 % at 0.1 m/s (the pad: the active joint stop's multiplier is
+// large there) and 0.019 % at 0.55 (its search ended 0.02 outside the dense normal force).
+// With the exact Coulomb law the rows have kinks where a joint's rate crosses zero, the exact
+// criterion's gradient misleads and the answer is set by the friction smoothing (docs/method.md
+// §12): the exchange stops at the first verified point, the pad saving a round (0.3 m/s cold: 87
+// evaluations; 102 with the pad 0 and the second linearization, 149 with the gradients' correction
+// too, and no closer to the dense grid's optimum).
+ExchangePolicy exchange_policy(bool coulomb_friction) {
+  if (coulomb_friction)
+    return {.pad = 3 * kConstraintTolerance, .correct_gradients = false, .relinearize_violation = HUGE_VAL};
+  return {.pad = 0, .correct_gradients = true, .relinearize_violation = 1e-3};
+}
+
 // Smoothing of the last polish: small enough that the exact law's verification agrees within
 // tolerance, large enough that SLSQP still sees a differentiable problem.
 constexpr double kPolishSmoothing = 0.005;
@@ -75,10 +103,8 @@ EvaluationSettings StagePipeline::search_settings(double smoothing, int ss_inter
   return s;
 }
 
-// `trust` > 0 keeps every scaled variable within ±trust of the start (refinement stages).
 StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode,
-                                     int level, double trust, const std::vector<double>* row_margins,
-                                     double floor, const std::vector<NlpProblem::LinearRow>* linear_rows) {
+                                     int level, const StageOptions& options) {
   const bool full = mode == NlpProblem::Mode::kFull;
   const Robot& robot = request_.robot;
   double c_scale = 0.1 * std::pow(robot.total_mass() * robot.gravity * robot.leg_length(), 2);
@@ -95,9 +121,11 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
     }
   }
   NlpProblem problem(ev, start_p, mode, full ? 0.0 : kReachLevelMargin, c_scale, level);
-  if (row_margins) problem.set_row_margins(*row_margins);
-  if (linear_rows) problem.set_linear_rows(*linear_rows);
-  if (start_defined && floor > 0) problem.precondition(e0.gauss_newton, floor);
+  if (options.row_margins) problem.set_row_margins(*options.row_margins);
+  if (options.linear_rows) problem.set_linear_rows(*options.linear_rows);
+  if (options.dense_correction) problem.set_dense_correction(*options.dense_correction);
+  if (start_defined && options.preconditioner_floor > 0)
+    problem.precondition(e0.gauss_newton, options.preconditioner_floor);
   if (start_defined) problem.set_last_defined(start_p);
   problem.should_stop = [this] { return stop_requested(); };
   problem.on_evaluation = [&](const Evaluation& e, int n) {
@@ -116,9 +144,9 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
 
   Parameters lo, hi;
   parameter_bounds(robot.leg_length(), lo, hi);
-  if (trust > 0) {
-    lo = lo.cwiseMax(start_p - trust * problem.scale());
-    hi = hi.cwiseMin(start_p + trust * problem.scale());
+  if (options.trust > 0) {
+    lo = lo.cwiseMax(start_p - options.trust * problem.scale());
+    hi = hi.cwiseMin(start_p + options.trust * problem.scale());
   }
   problem.set_box(lo, hi);
   const bool auglag = request_.solver.algorithm == Algorithm::kAuglag;
@@ -185,7 +213,9 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
   if (problem.preconditioned() && !out.cancelled && !out.timed_out) {
     const Evaluation& end = problem.evaluate(problem.to_x(out.p).data());
     if (!end.defined || !(end.criterion <= kPreconditionedRiseLimit * e0.criterion)) {
-      StageResult plain = run_stage(ev, start_p, mode, level, trust, row_margins, 0.0, linear_rows);
+      StageOptions plain_options = options;
+      plain_options.preconditioner_floor = 0;
+      StageResult plain = run_stage(ev, start_p, mode, level, plain_options);
       plain.evaluations += out.evaluations;
       return plain;
     }
@@ -267,9 +297,10 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
   {
     const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
     search_at_p = ev.make_evaluation();
-    // Verification, and while it fails and rounds remain, a search resumed from p by `resume`;
-    // the stage that was stopped (cancel, time limit), if one was.
-    const auto until_verified = [&](const char* how, int rounds, const auto& resume) -> std::optional<StageResult> {
+    // Verification, and while it fails (or `again` says) and rounds remain, a search resumed from p
+    // by `resume`; the stage that was stopped (cancel, time limit), if one was.
+    const auto until_verified = [&](const char* how, int rounds, const auto& resume,
+                                    const auto& again) -> std::optional<StageResult> {
       std::vector<double> group_values;
       for (int round = 0;; ++round) {
         verify(p, r, &group_values);
@@ -278,7 +309,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
             if (group_values[g] > 0)
               std::fprintf(stderr, "  %s round %d: %s %.3g\n", how, round, verifier_.layout().groups[g].name.c_str(),
                            group_values[g]);
-        if (r.feasible || round == rounds) return std::nullopt;
+        if ((r.feasible && !again()) || round == rounds) return std::nullopt;
         const StageResult s = resume();
         r.iterations += s.evaluations;
         if (s.cancelled || s.timed_out) return s;
@@ -288,23 +319,30 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     };
     const Parameters p_search = p;
     const StageResult last_search = last;
-    std::vector<double> offsets(ev.layout().rows, 0.0);  // the equalities' offsets only
+    const ExchangePolicy policy = exchange_policy(request_.coulomb_friction);
+    double linearized_violation = 0;  // the dense rows' worst value where the last round linearized them
     std::optional<StageResult> stopped = until_verified("exchange", kExchangeRounds, [&] {
-      add_equality_offsets(ev, verifier_, verified_.g, offsets);
       verifier_.evaluate_with_gradient(p, verified_);  // its values are the verification's at p
+      linearized_violation = verified_.g.maxCoeff();
+      ev.evaluate_with_gradient(p, search_at_p);
       const std::vector<NlpProblem::LinearRow> rows =
-          linearized_dense_rows(verifier_, verified_, kExchangeBand, kExchangePad);
-      return run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &offsets, kDefaultPreconditionerFloor,
-                       &rows);
-    });
+          linearized_dense_rows(verifier_, verified_, kExchangeBand, policy.pad);
+      NlpProblem::DenseCorrection correction = dense_correction(ev, search_at_p, verifier_, verified_);
+      if (!policy.correct_gradients) {
+        correction.criterion_gradient.setZero();
+        for (auto& gradient : correction.gradients) gradient.setZero();
+      }
+      const StageOptions options{.trust = kRefinementTrust, .linear_rows = &rows, .dense_correction = &correction};
+      return run_stage(ev, p, NlpProblem::Mode::kFull, 5, options);
+    }, [&] { return linearized_violation > policy.relinearize_violation; });
     if (!stopped && !r.feasible) {
       p = p_search;
       last = last_search;
       std::vector<double> row_margins(ev.layout().rows, 0.0);
       stopped = until_verified("margin", kMarginRounds, [&] {
         add_verification_margins(ev, verifier_, verified_.g, kConstraintTolerance, row_margins);
-        return run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust, &row_margins);
-      });
+        return run_stage(ev, p, NlpProblem::Mode::kFull, 5, {.trust = kRefinementTrust, .row_margins = &row_margins});
+      }, [] { return false; });
     }
     if (stopped) return finish(stopped->p, r, *stopped);
     ev.evaluate(p, search_at_p);
@@ -316,7 +354,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     EvaluationSettings fine = verification_settings(request_);
     fine.friction_smoothing = kPolishSmoothing;
     const GaitEvaluator ev(request_.robot, request_.limits, fine);
-    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, {.trust = kRefinementTrust});
     r.iterations += polish.evaluations;
     if (polish.cancelled || polish.timed_out) return finish(p, r, last);
     OptimizeResult candidate = r;
@@ -331,7 +369,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     const GaitEvaluator ev(request_.robot, request_.limits,
                            search_settings(smoothing.back(), std::min(2 * ss0, request_.solver.verify_ss_intervals),
                                            std::min(2 * ds0, request_.solver.verify_ds_intervals)));
-    const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    const StageResult s = run_stage(ev, p, NlpProblem::Mode::kFull, 5, {.trust = kRefinementTrust});
     r.iterations += s.evaluations;
     if (s.cancelled || s.timed_out) return finish(s.p, r, s);
     OptimizeResult candidate = r;
@@ -346,7 +384,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     EvaluationSettings fine = verification_settings(request_);
     fine.friction_smoothing = eps;
     const GaitEvaluator ev(request_.robot, request_.limits, fine);
-    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, kRefinementTrust);
+    const StageResult polish = run_stage(ev, p, NlpProblem::Mode::kFull, 5, {.trust = kRefinementTrust});
     r.iterations += polish.evaluations;
     OptimizeResult candidate = r;
     verify(polish.p, candidate);

@@ -24,6 +24,17 @@ struct StageResult {
 // the region. 0 turns preconditioning off.
 inline constexpr double kDefaultPreconditionerFloor = 1e-3;
 
+// What a stage adds to the plain problem on its grid.
+struct StageOptions {
+  double trust = 0;  // > 0: every scaled variable within ±trust of the start (refinement stages)
+  const std::vector<double>* row_margins = nullptr;  // NlpProblem::set_row_margins
+  double preconditioner_floor = kDefaultPreconditionerFloor;
+  // The exchange (docs/method.md §12): the dense rows near activity, linearized, and the dense
+  // evaluation's first order less the search grid's at the start.
+  const std::vector<NlpProblem::LinearRow>* linear_rows = nullptr;
+  const NlpProblem::DenseCorrection* dense_correction = nullptr;
+};
+
 class StagePipeline {
  public:
   StagePipeline(const OptimizeRequest& request, const ProgressCallback& progress, const CancelToken* cancel);
@@ -38,9 +49,7 @@ class StagePipeline {
 
  private:
   StageResult run_stage(const GaitEvaluator& ev, const Parameters& start_p, NlpProblem::Mode mode, int level,
-                        double trust = 0, const std::vector<double>* row_margins = nullptr,
-                        double floor = kDefaultPreconditionerFloor,
-                        const std::vector<NlpProblem::LinearRow>* linear_rows = nullptr);
+                        const StageOptions& options = {});
   void verify(const Parameters& p, OptimizeResult& r, std::vector<double>* group_values = nullptr);
   OptimizeResult finish(const Parameters& p, OptimizeResult& r, const StageResult& s);
   double remaining() const;

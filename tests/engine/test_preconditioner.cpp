@@ -3,6 +3,7 @@
 // against their definition, and where the dense verification's violations land on the search grid.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "engine/nlp_problem.hpp"
@@ -258,6 +259,49 @@ TEST(Exchange, TakesTheDenseRowsNearTheirLimitsButNotTheImmovableOnes) {
   EXPECT_EQ(rows[0].gradient[2], 1.0);
   EXPECT_DOUBLE_EQ(rows[1].value, -0.005 + 3e-5);
   EXPECT_EQ(rows[1].gradient[5], 1.0);
+}
+
+// The search problem corrected at p has the dense evaluation's first order there: the criterion's
+// gradient and the equality rows' values and gradients; a step away, the correction is linear in it
+// and the inequality rows are the search grid's own.
+TEST(Exchange, TheCorrectedSearchHasTheDenseFirstOrderWhereItWasMade) {
+  Grids g;
+  const Parameters p = feasible_optimum().parameters;
+  Evaluation search = g.search.make_evaluation(), dense = g.dense.make_evaluation();
+  g.search.evaluate_with_gradient(p, search);
+  g.dense.evaluate_with_gradient(p, dense);
+  const NlpProblem::DenseCorrection c = dense_correction(g.search, search, g.dense, dense);
+  NlpProblem problem(g.search, p, NlpProblem::Mode::kFull, 0.0, 100.0);
+  problem.set_dense_correction(c);
+  const Evaluation& at_p = problem.evaluate(problem.to_x(p).data());
+  EXPECT_NEAR((at_p.criterion_gradient - dense.criterion_gradient).cwiseAbs().maxCoeff(), 0.0,
+              1e-9 * dense.criterion_gradient.cwiseAbs().maxCoeff());
+  EXPECT_EQ(at_p.criterion, search.criterion);  // a constant changes no optimum: left out
+  int equalities = 0;
+  for (size_t gi = 0; gi < g.search.layout().groups.size(); ++gi) {
+    const ConstraintGroup& sg = g.search_group(static_cast<int>(gi));
+    if (sg.kind != ConstraintKind::kEquality) continue;
+    for (int k = 0; k < sg.rows; ++k, ++equalities) {
+      const int r = sg.first_row + k, d = g.dense_group(static_cast<int>(gi)).first_row + k;
+      EXPECT_NEAR(at_p.g[r], dense.g[d], 1e-14) << sg.name;
+      EXPECT_NEAR((at_p.jacobian.row(r) - dense.jacobian.row(d)).cwiseAbs().maxCoeff(), 0.0, 1e-12) << sg.name;
+    }
+  }
+  EXPECT_EQ(equalities, static_cast<int>(c.rows.size()));
+  EXPECT_GE(equalities, 2);
+  std::mt19937_64 rng(3);
+  const Parameters q = perturbed(p, 0.02, rng);
+  Evaluation search_q = g.search.make_evaluation();
+  g.search.evaluate_with_gradient(q, search_q);
+  const Evaluation& at_q = problem.evaluate(problem.to_x(q).data());
+  const Eigen::Matrix<double, 1, kParameterCount> dq = (q - p).transpose();
+  EXPECT_NEAR(at_q.criterion, search_q.criterion + c.criterion_gradient.dot(dq), 1e-9 * search_q.criterion);
+  const int speed = g.search_group(GaitEvaluator::kSpeed).first_row;
+  const size_t k = std::find(c.rows.begin(), c.rows.end(), speed) - c.rows.begin();
+  ASSERT_LT(k, c.rows.size());
+  EXPECT_NEAR(at_q.g[speed], search_q.g[speed] + c.values[k] + c.gradients[k].dot(dq), 1e-12);
+  const int torque = g.search_group(GaitEvaluator::kTorqueLeg1Knee).first_row + 5;
+  EXPECT_EQ(at_q.g[torque], search_q.g[torque]);
 }
 
 TEST(Exchange, EqualityOffsetsAreTheSignedDenseValues) {

@@ -67,7 +67,7 @@ namespace {
 // Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
 // evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep with the
 // preconditioned search and the exchange of the dense rows, docs/method.md §12, measured at most
-// 146 per point from 0.15 m/s up with Coulomb friction and 99 without; 1535 and 253 at 0.1 m/s,
+// 157 per point from 0.15 m/s up with Coulomb friction and 118 without; 841 and 251 at 0.1 m/s,
 // whose optimum presses f > 0 and α̇ < 0 and, with friction, takes the dense polish; before
 // preconditioning: 559 and 2244).
 void expect_every_speed_optimal_within_budget(bool coulomb) {
@@ -94,13 +94,14 @@ TEST(SweepBudget, EverySpeedOptimalWithoutCoulombFriction) { expect_every_speed_
 namespace gaitsynth {
 namespace {
 
-// The default search (24 SS and 12 DS intervals, the dense verification's rows exchanged into it,
-// docs/method.md §12) against the optimum searched on the dense grid itself (128 and 96 intervals,
-// warm-started from it), without Coulomb friction: measured 0.0025 % at 0.3 m/s, 0.006 % at 0.5 and
-// 0.011 % at 0.65 (the README's table has every speed; with margins instead of the exchange the
-// gap was 0.011 %, 0.10 % and 0.22 %).
+// The default search (24 SS and 12 DS intervals, the dense verification's rows exchanged into it
+// and its first order corrected to the dense one's, docs/method.md §12) against the optimum searched
+// on the dense grid itself (128 and 96 intervals, warm-started from it), without Coulomb friction:
+// measured 0.0056 % at 0.1 m/s, below 1e-5 % at 0.3 and 0.55 and 0.8 (the README's table has every
+// speed; with the pad, no criterion correction and one linearization: 0.034 %, 0.0025 %, 0.019 %
+// and 0.009 %; with margins instead of the exchange 0.011 % at 0.3 m/s, 0.10 % at 0.5).
 TEST(Accuracy, TheDefaultSearchIsWithinTwoHundredthsOfAPercentOfTheDenseGridOptimum) {
-  for (const double speed : {0.3, 0.5, 0.65}) {
+  for (const double speed : {0.1, 0.3, 0.55, 0.8}) {
     OptimizeRequest fast = rabbit_request(speed);
     fast.coulomb_friction = false;
     const OptimizeResult a = optimize(fast);
