@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <numeric>
 
 namespace gaitsynth {
 
@@ -13,6 +14,11 @@ namespace {
 const bool kDebugEvaluations = std::getenv("GAITSYNTH_DEBUG_EVAL") != nullptr;
 // Evaluations of the inner solve of the projection (31).
 constexpr int kProjectionEvaluations = 60;
+// The inner solve of the projection (31) stops when its step is this small relative to the point:
+// the point only anchors a first-order extrapolation. Measured: 1e-8 took about 15 evaluations a
+// projection, 1e-5 about 8 for the same answers (a cold 0.1 m/s optimum 1.49 → 1.20 s, 0.8 m/s
+// 0.48 → 0.31 s); 1e-3 lost the 0.8 m/s optimum (C_Γ +0.3 %).
+constexpr double kProjectionStepTolerance = 1e-5;
 }  // namespace
 
 Parameters search_scale(const Parameters& at) {
@@ -30,7 +36,8 @@ NlpProblem::NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode m
       mode_(mode),
       margin_(margin),
       c_scale_(criterion_scale),
-      best_criterion_(std::numeric_limits<double>::infinity()) {
+      best_criterion_(std::numeric_limits<double>::infinity()),
+      progress_criterion_(std::numeric_limits<double>::infinity()) {
   T_ = scale_.asDiagonal();
   T_inverse_ = scale_.cwiseInverse().asDiagonal();
   for (const ConstraintGroup& g : ev.layout().groups) {
@@ -70,6 +77,7 @@ bool NlpProblem::update_working_set(const Evaluation& e, double threshold) {
   }
   inequality_rows_ = rows;
   working_set_active_ = true;
+  if (grew) progress_evaluation_ = evaluations_;  // a new problem: its own window
   return grew;
 }
 
@@ -122,11 +130,14 @@ const Evaluation& NlpProblem::evaluate(const double* x) {
     double worst = -1e300;
     for (int r : inequality_rows_) worst = std::max(worst, e_.g[r] + row_margin_[r]);
     for (int r : equality_rows_) worst = std::max(worst, std::abs(e_.g[r] + row_margin_[r]));
-    std::fprintf(stderr, "  eval %d C=%.9g viol=%.3g defined=%d\n", evaluations_, e_.criterion, worst, e_.defined);
+    std::fprintf(stderr, "  eval %d C=%.9g viol=%.3g defined=%d%s\n", evaluations_, e_.criterion, worst, e_.defined,
+                 mode_ == Mode::kProject ? " (projection)" : "");
   }
   if (mode_ == Mode::kFull && e_.defined && within_tolerance(e_, p) && e_.criterion < best_criterion_) {
     best_criterion_ = e_.criterion;
     best_p_ = p;
+    if (!(best_criterion_ >= progress_criterion_ - kStallImprovement * std::abs(progress_criterion_)))
+      progress_criterion_ = best_criterion_, progress_evaluation_ = evaluations_;
   }
   if (on_evaluation) on_evaluation(e_, evaluations_);
   return e_;
@@ -148,8 +159,11 @@ void NlpProblem::evaluate_corrected(const Parameters& p, Evaluation& e) const {
   apply_correction(p, e);
 }
 
-void NlpProblem::check_stop() const {
+void NlpProblem::check_stop() {
   if (should_stop && should_stop()) throw StopRequested();
+  stalled_ = mode_ == Mode::kFull && progress_criterion_ < std::numeric_limits<double>::infinity() &&
+             evaluations_ - progress_evaluation_ > kStallWindow;
+  if (stalled_) throw Stalled();
 }
 
 double NlpProblem::objective(const double* x, double* grad) {
@@ -313,8 +327,17 @@ void NlpProblem::project(const Parameters& p0) {
   nlopt::opt opt(nlopt::LD_SLSQP, kParameterCount);
   inner.attach(opt);
   opt.set_maxeval(kProjectionEvaluations);
-  opt.set_xtol_rel(1e-8);
+  opt.set_xtol_rel(kProjectionStepTolerance);
+  // From the last defined point, or from where the last projection landed when that is less than
+  // half as far (the projections of one line search lie close together). Measured on 4 random
+  // starts at 0.4 m/s: 14626 → 5332 evaluations (6.2 → 2.5 s); from the nearer of the two always:
+  // 4427, but the cold 0.8 m/s optimum then took another path, 547 → 2228 evaluations, C_Γ +0.4 %.
   std::vector<double> x = inner.to_x(last_defined_);
+  if (have_projection_) {
+    const std::vector<double> x_last = inner.to_x(last_projection_);
+    const auto norm2 = [](const std::vector<double>& v) { return std::inner_product(v.begin(), v.end(), v.begin(), 0.0); };
+    if (norm2(x_last) < 0.25 * norm2(x)) x = x_last;
+  }
   double f;
   try {
     opt.optimize(x, f);
@@ -322,12 +345,14 @@ void NlpProblem::project(const Parameters& p0) {
     // the inner solve's last point is still the best guess of p_M: checked just below
   }
   Parameters pm = inner.to_p(x.data());
-  Evaluation em = ev_.make_evaluation();
-  ev_.evaluate_with_gradient(pm, em);
+  Evaluation em = inner.evaluate(x.data());  // cached when the solve ended where it last evaluated
   if (!em.computable) {
     pm = last_defined_;
     ev_.evaluate_with_gradient(pm, em);
+  } else {
+    last_projection_ = pm, have_projection_ = true;
   }
+  if (on_projection) on_projection(inner.evaluations() + (em.computable ? 0 : 1));
   const Parameters dp = p0 - pm;
   std::vector<bool> keep(e_.g.size(), false);
   for (int r : defining_rows_) keep[r] = true;

@@ -24,6 +24,14 @@ Parameters search_scale(const Parameters& at);
 
 // Thrown out of NLopt's callbacks when the run must stop (cancel or time limit).
 class StopRequested : public std::exception {};
+// A full-problem solve has stalled when the best point that satisfies every row has not improved by
+// kStallImprovement (relative) over the last kStallWindow evaluations: SLSQP's own criterion
+// tolerance is tight (kStageCriterionTolerance) and along the edge of the computable region (slow
+// gaits, docs/method.md §12) its steps gain 1e-8 each for hundreds of evaluations. The callbacks
+// then stop NLopt (which reports any exception as a failure: NlpProblem::stalled() tells).
+class Stalled : public std::exception {};
+inline constexpr int kStallWindow = 50;
+inline constexpr double kStallImprovement = 1e-6;
 
 class NlpProblem {
  public:
@@ -105,14 +113,17 @@ class NlpProblem {
   int evaluations() const { return evaluations_; }
   const Parameters& scale() const { return scale_; }
   bool preconditioned() const { return preconditioned_; }
+  bool stalled() const { return stalled_; }
   void set_last_defined(const Parameters& p) { last_defined_ = p, have_defined_ = true; }
 
-  // Hooks set by the stage pipeline.
+  // Hooks set by the stage pipeline: every evaluation of this problem, and the evaluations of each
+  // projection's inner solve (31), counted as work but not reported as iterates.
   std::function<void(const Evaluation&, int)> on_evaluation;
+  std::function<void(int)> on_projection;
   std::function<bool()> should_stop;
 
  private:
-  void check_stop() const;
+  void check_stop();
   void box_rows(unsigned m, double* result, const double* x, double* grad) const;
   bool linear_rows_hold(const Parameters& p) const;
   void project(const Parameters& p0);
@@ -139,8 +150,14 @@ class NlpProblem {
   int evaluations_ = 0;
   Parameters last_defined_ = Parameters::Zero();
   bool have_defined_ = false;
+  Parameters last_projection_ = Parameters::Zero();  // where the last projection (31) landed
+  bool have_projection_ = false;
   double best_criterion_;
   Parameters best_p_ = Parameters::Zero();
+  // the best criterion when it last improved by kStallImprovement, and the evaluation it did at
+  double progress_criterion_;
+  int progress_evaluation_ = 0;
+  bool stalled_ = false;
 };
 
 }  // namespace gaitsynth

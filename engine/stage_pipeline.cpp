@@ -128,6 +128,7 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
     problem.precondition(e0.gauss_newton, options.preconditioner_floor);
   if (start_defined) problem.set_last_defined(start_p);
   problem.should_stop = [this] { return stop_requested(); };
+  problem.on_projection = [this](int n) { evaluations_ += n; };
   problem.on_evaluation = [&](const Evaluation& e, int n) {
     ++evaluations_;
     if (!progress_) return;
@@ -187,6 +188,10 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
         code = nlopt::ROUNDOFF_LIMITED;
       } catch (const std::exception&) {
         code = nlopt::FAILURE;
+      }
+      if (problem.stalled()) {
+        code = nlopt::FTOL_REACHED;  // converged: the best feasible point is kept below
+        break;
       }
       if (code == nlopt::MAXTIME_REACHED || remaining() <= 0) out.timed_out = true;
       if (cancel_ && cancel_->is_cancelled()) out.cancelled = true;

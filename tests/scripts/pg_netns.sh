@@ -65,7 +65,7 @@ pg_psql -d postgres -c 'CREATE DATABASE netns' >/dev/null
 url_for() { echo "postgresql://postgres@$1:$PG_PORT/netns?connect_timeout=3"; }
 sql() { pg_psql -d netns -c "$1" 2>/dev/null; }
 
-in_ns api "$binary" serve --store "$(url_for "$db_addr_api")" --workers 0 --port 0 --port-file "$work/api.port" \
+in_ns api "$binary" serve --store "$(url_for "$db_addr_api")" --workers 0 --max-multistart 16 --port 0 --port-file "$work/api.port" \
   --lease $LEASE --log-level warn 2>"$work/api.log" &
 pids[api]=$!
 for w in w1 w2; do
@@ -80,7 +80,7 @@ pass "PostgreSQL in $tag-db on port $PG_PORT; API in $tag-api; workers in $tag-w
 
 submit() {
   in_ns api curl -sf -XPOST "http://127.0.0.1:$port/v1/jobs" -H 'Content-Type: application/json' \
-    -d "{\"speed\": $1, \"solver\": {\"multistart\": 2, \"seed\": 3, \"time_limit_s\": 120}}" | jq -r .id
+    -d "{\"speed\": $1, \"solver\": {\"multistart\": 16, \"seed\": 3, \"time_limit_s\": 120}}" | jq -r .id
 }
 ids=()
 for s in 0.30 0.31 0.32 0.33; do ids+=("$(submit $s)"); done

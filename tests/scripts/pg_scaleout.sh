@@ -41,7 +41,7 @@ sql() { pg_psql -d scaleout -c "$1" 2>/dev/null; }
 
 start_api() {  # name extra-args...
   local name=$1; shift
-  "$binary" serve --port 0 --port-file "$work/$name.port" --log-level warn --queue-length 1000 --max-attempts 5 "$@" \
+  "$binary" serve --port 0 --port-file "$work/$name.port" --log-level warn --queue-length 1000 --max-attempts 5 --max-multistart 12 "$@" \
     2>"$work/$name.log" &
   pids[$name]=$!
   for _ in $(seq 1 300); do [ -s "$work/$name.port" ] && break; sleep 0.1; done
@@ -53,11 +53,11 @@ start_worker() {
   pids[$1]=$!
 }
 # a cheap, deterministic optimization (iteration-limited, coarse grids; never the time limit);
-# the last job of each third is a slower one (full iterations, two random starts; seconds) for
+# the last job of each third is a slower one (full iterations, twelve random starts; seconds) for
 # the faults to hit in the middle
 job_body() {
   if [ "$2" = slow ]; then
-    printf '{"speed": %s, "solver": {"multistart": 2, "seed": 7, "time_limit_s": 120}}' "$1"
+    printf '{"speed": %s, "solver": {"multistart": 12, "seed": 7, "time_limit_s": 120}}' "$1"
   else
     printf '{"speed": %s, "solver": {"max_iterations": 6, "ss_intervals": 10, "ds_intervals": 6, "verify_ss_intervals": 24, "verify_ds_intervals": 16, "time_limit_s": 120}}' "$1"
   fi
