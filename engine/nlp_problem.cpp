@@ -302,6 +302,9 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
       J.row(k) = e.jacobian.row(r).cwiseProduct(scale_.transpose());
     }
     if (h.cwiseAbs().maxCoeff() < 1e-13) break;
+    // a residual SLSQP did not hold to its tolerance is not one to settle: Newton steps from far
+    // outside leapt out of the region (0.05 m/s, the dense speed 177 scaled units away)
+    if (step == 0 && h.cwiseAbs().maxCoeff() > kConstraintTolerance) return p0;
     // least-norm step in the scaled parameters: dx = −Jᵀ (J Jᵀ)⁻¹ h
     const Eigen::VectorXd dx = -J.transpose() * (J * J.transpose()).ldlt().solve(h);
     p += scale_.cwiseProduct(dx);
@@ -309,7 +312,7 @@ Parameters NlpProblem::settle_equalities(const Parameters& p0, int steps) {
     ++evaluations_;
     if (on_evaluation) on_evaluation(e, evaluations_);
   }
-  if (held && !(e.defined && within_tolerance(e, p))) return p0;
+  if (!e.defined || (held && !within_tolerance(e, p))) return p0;
   return p;
 }
 

@@ -97,7 +97,8 @@ class NlpProblem {
   // Newton steps onto the equality rows (with their offsets) from p, of least norm in the scaled
   // parameters: SLSQP may stop with the speed or the SS end rate held to its tolerance only, and
   // those are what the trajectory's speed and velocity continuity are made of. Returns p itself if
-  // the steps would leave a row outside kSearchTolerance that held there before.
+  // an equality is further than kConstraintTolerance from its value there, or the steps would end
+  // undefined or leave a row outside kSearchTolerance that held there before.
   Parameters settle_equalities(const Parameters& p, int steps = 2);
 
   // Every row of `e` (evaluated at `at`) within its margin, and every linear row at `at`, to

@@ -232,9 +232,9 @@ StageResult StagePipeline::run_stage(const GaitEvaluator& ev, const Parameters& 
     double wv = -1e300;
     for (const ConstraintGroup& g : ev.layout().groups)
       if (ev.group_value(g, e.g) > wv) wv = ev.group_value(g, e.g), worst = g.name;
-    std::fprintf(stderr, "stage level=%d ss=%d ds=%d eps=%g code=%d evals=%d C=%.9g defined=%d worst=%s %g\n", level,
-                 ev.settings().ss_intervals, ev.settings().ds_intervals, ev.settings().friction_smoothing,
-                 static_cast<int>(code), out.evaluations, e.criterion, e.defined, worst.c_str(), wv);
+    std::fprintf(stderr, "stage level=%d ss=%d ds=%d eps=%g code=%d evals=%d C=%.9g defined=%d worst=%s %g t=%.3f\n",
+                 level, ev.settings().ss_intervals, ev.settings().ds_intervals, ev.settings().friction_smoothing,
+                 static_cast<int>(code), out.evaluations, e.criterion, e.defined, worst.c_str(), wv, elapsed());
   }
   return out;
 }
@@ -303,12 +303,21 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     const GaitEvaluator ev(request_.robot, request_.limits, search_settings(smoothing.back(), ss0, ds0));
     search_at_p = ev.make_evaluation();
     // Verification, and while it fails (or `again` says) and rounds remain, a search resumed from p
-    // by `resume`; the stage that was stopped (cancel, time limit), if one was.
+    // by `resume`; the stage that was stopped (cancel, time limit), if one was. A round that ends
+    // where the step is undefined is undone, and ends the rounds: what the dense grid sees can be
+    // out of the search grid's reach (0.05 m/s: its speed 177 scaled units from the search grid's).
     const auto until_verified = [&](const char* how, int rounds, const auto& resume,
                                     const auto& again) -> std::optional<StageResult> {
       std::vector<double> group_values;
+      Parameters before = p;
+      StageResult last_before = last;
       for (int round = 0;; ++round) {
         verify(p, r, &group_values);
+        if (round > 0 && !r.defined) {
+          p = before, last = last_before;
+          verify(p, r);
+          return std::nullopt;
+        }
         if (kDebugStages)
           for (size_t g = 0; g < group_values.size(); ++g)
             if (group_values[g] > 0)
@@ -318,6 +327,7 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
         const StageResult s = resume();
         r.iterations += s.evaluations;
         if (s.cancelled || s.timed_out) return s;
+        before = p, last_before = last;
         p = s.p;
         last = s;
       }

@@ -261,6 +261,43 @@ TEST(Exchange, TakesTheDenseRowsNearTheirLimitsButNotTheImmovableOnes) {
   EXPECT_EQ(rows[1].gradient[5], 1.0);
 }
 
+// --- settling the equalities after a solve ---------------------------------------------------------
+
+// p moved along the speed row's gradient so that the row reads `residual` there (to first order).
+Parameters with_speed_residual(const GaitEvaluator& ev, const Parameters& p, double residual) {
+  Evaluation e = ev.make_evaluation();
+  ev.evaluate_with_gradient(p, e);
+  const int row = ev.layout().groups[GaitEvaluator::kSpeed].first_row;
+  const Eigen::Matrix<double, 1, kParameterCount> j = e.jacobian.row(row);
+  return p + ((residual - e.g[row]) / j.squaredNorm()) * j.transpose();
+}
+
+double speed_row(const GaitEvaluator& ev, const Parameters& p) {
+  Evaluation e = ev.make_evaluation();
+  ev.evaluate(p, e);
+  return e.g[ev.layout().groups[GaitEvaluator::kSpeed].first_row];
+}
+
+TEST(SettleEqualities, PutsASpeedHeldToTheSolversToleranceBackToRounding) {
+  Fixture f;
+  const Parameters q = with_speed_residual(f.ev, f.p, 5e-7);
+  ASSERT_GT(std::abs(speed_row(f.ev, q)), 1e-7);
+  NlpProblem problem(f.ev, q, NlpProblem::Mode::kFull, 0.0, 100.0);
+  const Parameters settled = problem.settle_equalities(q);
+  EXPECT_LT(std::abs(speed_row(f.ev, settled)), 1e-12);
+  EXPECT_LT(((settled - q).cwiseQuotient(parameter_scale())).cwiseAbs().maxCoeff(), 1e-4);  // a small step
+}
+
+// A residual the solver did not hold is not one to settle: Newton steps from there once leapt out
+// of the region (docs/method.md §12).
+TEST(SettleEqualities, LeavesAResidualBeyondTheConstraintToleranceAlone) {
+  Fixture f;
+  const Parameters q = with_speed_residual(f.ev, f.p, 1e-3);
+  ASSERT_GT(std::abs(speed_row(f.ev, q)), 1e-4);
+  NlpProblem problem(f.ev, q, NlpProblem::Mode::kFull, 0.0, 100.0);
+  EXPECT_EQ(problem.settle_equalities(q), q);
+}
+
 // The search problem corrected at p has the dense evaluation's first order there: the criterion's
 // gradient and the equality rows' values and gradients; a step away, the correction is linear in it
 // and the inequality rows are the search grid's own.
