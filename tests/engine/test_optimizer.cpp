@@ -150,6 +150,20 @@ TEST(Optimizer, SameSeedSameResult) {
   EXPECT_EQ(a.criterion, b.criterion);
 }
 
+// Random starts land far from the optimum, where SLSQP's steps often cross the edge of the
+// computable region and each crossing takes a projection (31) by an inner solve. Counted with those
+// inner evaluations, 4 random starts at 0.4 m/s took 14626 evaluations while each inner solve
+// started from the last defined point, 5332 when it starts from the last projection nearby
+// (docs/method.md §12).
+TEST(Optimizer, RandomStartsStayWithinABudgetOfEvaluations) {
+  OptimizeRequest q = rabbit_request(0.4);
+  q.solver.multistart = 4;
+  const OptimizeResult r = optimize(q);
+  EXPECT_TRUE(r.feasible);
+  EXPECT_LE(r.evaluations, 8000);
+  EXPECT_LE(r.criterion, optimize(rabbit_request(0.4)).criterion);
+}
+
 TEST(Optimizer, ReportsProgress) {
   std::vector<Progress> seen;
   const OptimizeResult r = optimize(rabbit_request(0.3), [&](const Progress& p) { seen.push_back(p); });
