@@ -1,6 +1,7 @@
 // Sweeps over speed: chains of warm-started optimizations (engine/optimizer.hpp).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <mutex>
 #include <optional>
@@ -27,6 +28,58 @@ size_t easiest_index(const std::vector<double>& order, size_t begin, size_t end,
   for (size_t i = begin + 1; i < end; ++i)
     if (std::abs(order[i] - easiest) < std::abs(order[first] - easiest)) first = i;
   return first;
+}
+
+// What a speed is expected to cost, in typical points: slow gaits cost far more (their optimum
+// lies against f > 0 and α̇ < 0 through mid-stance, and they take the dense polish, docs/method.md
+// §12). Measured in a 0.1–0.8 m/s sweep: 0.59 s at 0.1 m/s, 0.03–0.15 s at every other speed; 5.6 s
+// at 0.05 m/s. (v_ref / v)⁴ below v_ref = 0.068 √(gL) (0.19 m/s for RABBIT) gives 13 at 0.1 and 208
+// at 0.05.
+double expected_cost(double speed, const Robot& robot) {
+  const double reference = 0.068 * std::sqrt(robot.gravity * robot.leg_length());
+  return speed >= reference ? 1.0 : std::pow(reference / speed, 4);
+}
+
+// Contiguous chains [begin, end) of the sorted speeds, at most `k`, whose largest expected cost is
+// the least (the chains run at once: the sweep takes as long as its costliest chain). A chain holds
+// a speed of typical cost when the sweep has one, so that no costly speed is started cold: its
+// warm start comes from its chain's easier end, as in a single chain (measured: the 0.1–0.8 m/s
+// sweep split after 0.2 m/s gives the one chain's points to the digit; split in the middle, 0.45–0.55
+// m/s ended up to 0.5 % apart).
+std::vector<Chain> balanced_chains(const std::vector<double>& order, size_t k, const Robot& robot) {
+  const size_t n = order.size();
+  std::vector<double> prefix(n + 1, 0.0);
+  std::vector<int> typical_prefix(n + 1, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const double c = expected_cost(order[i], robot);
+    prefix[i + 1] = prefix[i] + c;
+    typical_prefix[i + 1] = typical_prefix[i] + (c == 1.0 ? 1 : 0);
+  }
+  const bool any_typical = typical_prefix[n] > 0;
+  const auto admissible = [&](size_t b, size_t e) { return !any_typical || typical_prefix[e] > typical_prefix[b]; };
+  // best[j][e]: the least largest cost of splitting [0, e) into j chains; cut[j][e] the last cut
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<std::vector<double>> best(k + 1, std::vector<double>(n + 1, inf));
+  std::vector<std::vector<size_t>> cut(k + 1, std::vector<size_t>(n + 1, 0));
+  best[0][0] = 0;
+  for (size_t j = 1; j <= k; ++j)
+    for (size_t e = 1; e <= n; ++e)
+      for (size_t b = j - 1; b < e; ++b) {
+        if (best[j - 1][b] == inf || !admissible(b, e)) continue;
+        const double worst = std::max(best[j - 1][b], prefix[e] - prefix[b]);
+        if (worst < best[j][e]) best[j][e] = worst, cut[j][e] = b;
+      }
+  size_t chains = 1;  // the fewest chains that reach the least largest cost
+  for (size_t j = 1; j <= k; ++j)
+    if (best[j][n] < best[chains][n]) chains = j;
+  std::vector<Chain> out(chains);
+  for (size_t j = chains, e = n; j > 0; --j) {
+    out[j - 1].begin = cut[j][e];
+    out[j - 1].end = e;
+    out[j - 1].first = easiest_index(order, out[j - 1].begin, e, robot);
+    e = cut[j][e];
+  }
+  return out;
 }
 
 }  // namespace
@@ -98,19 +151,14 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
     for (size_t i = c.first; i-- > c.begin && !cancelled();) previous = solve(i, previous);
   };
 
-  // Contiguous chains of nearly equal length, one per thread.
+  // Contiguous chains of nearly equal expected cost, at most one per thread.
   const size_t k = static_cast<size_t>(std::clamp<long>(threads, 1, static_cast<long>(n)));
-  std::vector<Chain> chains(k);
-  for (size_t c = 0; c < k; ++c) {
-    chains[c].begin = c * n / k;
-    chains[c].end = (c + 1) * n / k;
-    chains[c].first = easiest_index(order, chains[c].begin, chains[c].end, base.robot);
-  }
-  if (k == 1) {
+  const std::vector<Chain> chains = balanced_chains(order, k, base.robot);
+  if (chains.size() == 1) {
     run_chain(chains[0]);
   } else {
     std::vector<std::thread> workers;
-    for (size_t c = 1; c < k; ++c) workers.emplace_back(run_chain, chains[c]);
+    for (size_t c = 1; c < chains.size(); ++c) workers.emplace_back(run_chain, chains[c]);
     run_chain(chains[0]);
     for (std::thread& w : workers) w.join();
   }

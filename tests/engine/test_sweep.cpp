@@ -38,6 +38,21 @@ TEST(Sweep, TwoThreadsGiveTheSamePointsAsOne) {
   }
 }
 
+// The paper's range on two threads: the chains balance the slow end's expected cost, so 0.1–0.2 m/s
+// is one chain and 0.25–0.8 the other, each warm-started from its easier end as the single chain
+// is; every point is the single chain's (measured within 3e-7; split into equal halves, 0.45–0.55
+// m/s ended up to 0.5 % apart, other nearby optima of the Coulomb law).
+TEST(Sweep, TwoThreadsGiveTheOneThreadPointsOverThePapersRange) {
+  const std::vector<double> speeds = speed_grid(0.1, 0.8, 0.05);
+  const std::vector<OptimizeResult> one = sweep(rabbit_request(0.3), speeds, {}, nullptr, 1);
+  const std::vector<OptimizeResult> two = sweep(rabbit_request(0.3), speeds, {}, nullptr, 2);
+  ASSERT_EQ(two.size(), speeds.size());
+  for (size_t i = 0; i < speeds.size(); ++i) {
+    EXPECT_TRUE(two[i].feasible) << speeds[i];
+    EXPECT_NEAR(two[i].criterion, one[i].criterion, 1e-5 * one[i].criterion) << speeds[i];
+  }
+}
+
 TEST(Sweep, ProgressFromTwoThreadsNamesEverySpeed) {
   std::vector<int> seen(3, 0);
   int calls = 0;
