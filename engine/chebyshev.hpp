@@ -39,7 +39,7 @@ double chebyshev_series(const Eigen::VectorXd& c, double x);
 // Coefficients of the antiderivative that vanishes at x = +1 (one more coefficient than c).
 Eigen::VectorXd chebyshev_integral(const Eigen::VectorXd& c);
 
-// Templated twins (double or AutoDiff coefficients and abscissa), on raw arrays so that nothing
+// Templated twins (double or dual coefficients and abscissa), on raw arrays so that nothing
 // is allocated: Clenshaw's recurrence, and the antiderivative vanishing at +1 (out has n + 1).
 template <class S, class X>
 S chebyshev_series(const S* c, int n, const X& x) {

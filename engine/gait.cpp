@@ -173,10 +173,10 @@ struct GaitEvaluator::Work {
   template <class T>
   static T ss_rate_sign(const detail::GaitShape<T>& g, int j, double s, double* ds = nullptr) {
     T v, d1, d2;
-    g.ss_delta[j == 2 ? 1 : j].eval(s, v, d1, d2);
+    g.ss_delta[j == 2 ? 1 : j].eval_at(s, v, d1, d2);
     if (j == 2) {
       T v3, d13, d23;
-      g.ss_delta[2].eval(s, v3, d13, d23);
+      g.ss_delta[2].eval_at(s, v3, d13, d23);
       d1 -= d13;
       d2 -= d23;
     }
@@ -207,7 +207,7 @@ struct GaitEvaluator::Work {
     const int nss = rs.nodes();
     for (int k = 0; k < nss; ++k) {
       const double s = 0.5 * (1.0 - rs.x()[k]);
-      buf.geo[k] = detail::ss_geometry(m, g, s);
+      detail::ss_geometry(m, g, s, buf.geo[k]);
       detail::ss_momentum_terms(m, buf.geo[k], buf.f[k], buf.f_prime[k], buf.mass_xg[k]);
       joint_stops(kStopsSsDelta1, k, buf.geo[k].q);
       put(ev.first_row(kFPositiveSs) + k, (kFMinFraction * f_ref - buf.f[k]) / f_ref);
@@ -250,8 +250,7 @@ struct GaitEvaluator::Work {
       put(ev.first_row(kFrictionConeSs) + 2 * k + 1, (-st.R1[0] - mu * st.R1[1]) / weight);
       if (k > 0 && k < nss - 1) {
         // clearance: the swing foot stays above y_max (1 − x²/d²)
-        const Points<S> pts = points(m, st.th);
-        const S x = pts.swing_foot[0], y = pts.swing_foot[1];
+        const S x = buf.geo[k].swing_foot[0], y = buf.geo[k].swing_foot[1];
         const double ymax = lim.swing_clearance;
         const double scale = ymax > 0 ? ymax : 0.01;
         put(ev.first_row(kSwingClearance) + k - 1, (ymax * (1.0 - x * x / (g.d * g.d)) - y) / scale);

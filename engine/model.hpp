@@ -1,6 +1,6 @@
 // Kinematics and Lagrangian dynamics of the five-link biped pinned at the foot of leg 1 (the
 // reduced model of §2.2), in closed form, templated on the scalar so that the same code gives
-// values (double) and exact gradients (Eigen's AutoDiffScalar).
+// values (double) and exact gradients (the dual numbers of engine/dual.hpp).
 //
 // Chain coordinates. Internally the configuration is the vector θ of absolute link angles along
 // the kinematic chain from the pinned foot (counterclockwise from +x):
@@ -26,6 +26,7 @@
 
 #include <Eigen/Dense>
 
+#include "engine/dual.hpp"
 #include "engine/robot.hpp"
 
 namespace gaitsynth {
@@ -57,37 +58,84 @@ struct ModelConstants {
   Eigen::Matrix<double, 5, 1> offset;
 };
 
-template <class S> inline Vec2<S> unit(const S& a) { using std::cos; using std::sin; return {cos(a), sin(a)}; }
-template <class S> inline Vec2<S> unit_perp(const S& a) { using std::cos; using std::sin; return {-sin(a), cos(a)}; }
+template <class S> inline Vec2<S> unit(const S& a) { S s, c; sin_cos(a, s, c); return {c, s}; }
+template <class S> inline Vec2<S> unit_perp(const S& a) { S s, c; sin_cos(a, s, c); return {-s, c}; }
+
+// A constant matrix of mostly zeros (T, B: entries 0 and ±1) times a vector: the zero entries
+// skipped, which for dual numbers saves most of a dense product's work.
+template <class S, int R, int C>
+Eigen::Matrix<S, R, 1> sparse_times(const Eigen::Matrix<double, R, C>& a, const Eigen::Matrix<S, C, 1>& x) {
+  Eigen::Matrix<S, R, 1> y;
+  for (int r = 0; r < R; ++r) {
+    S v = S(0);
+    for (int c = 0; c < C; ++c) {
+      if (a(r, c) == 1) v += x[c];
+      else if (a(r, c) == -1) v -= x[c];
+      else if (a(r, c) != 0) v += a(r, c) * x[c];
+    }
+    y[r] = v;
+  }
+  return y;
+}
+
+// Sines and cosines of the chain angles and of their differences θi − θj, computed once per
+// configuration and shared by the mass matrix, the bias forces, the Jacobians and the centre of
+// mass: for dual numbers the trigonometry is most of their cost.
+template <class S>
+struct ChainTrig {
+  Vec5<S> sin, cos;           // of θi
+  Mat5<S> sin_diff, cos_diff;  // of θi − θj: antisymmetric and symmetric, diagonal 0 and 1
+};
+
+template <class S>
+ChainTrig<S> chain_trig(const Vec5<S>& th) {
+  ChainTrig<S> t;
+  for (int i = 0; i < 5; ++i) {
+    sin_cos(th[i], t.sin[i], t.cos[i]);
+    t.sin_diff(i, i) = S(0);
+    t.cos_diff(i, i) = S(1);
+    for (int j = i + 1; j < 5; ++j) {
+      sin_cos(S(th[i] - th[j]), t.sin_diff(i, j), t.cos_diff(i, j));
+      t.sin_diff(j, i) = -t.sin_diff(i, j);
+      t.cos_diff(j, i) = t.cos_diff(i, j);
+    }
+  }
+  return t;
+}
 
 // Mass matrix in chain coordinates, rotor inertia included.
 template <class S>
-Mat5<S> mass_matrix(const ModelConstants& m, const Vec5<S>& th) {
-  using std::cos;
+Mat5<S> mass_matrix(const ModelConstants& m, const ChainTrig<S>& t) {
   Mat5<S> M;
   for (int i = 0; i < 5; ++i) {
     M(i, i) = S(m.c(i, i) + m.inertia[i] + m.rotor_matrix(i, i));
     for (int j = i + 1; j < 5; ++j) {
-      M(i, j) = m.c(i, j) * cos(th[i] - th[j]) + m.rotor_matrix(i, j);
+      M(i, j) = m.c(i, j) * t.cos_diff(i, j) + m.rotor_matrix(i, j);
       M(j, i) = M(i, j);
     }
   }
   return M;
 }
+template <class S>
+Mat5<S> mass_matrix(const ModelConstants& m, const Vec5<S>& th) {
+  return mass_matrix(m, chain_trig(th));
+}
 
 // Coriolis/centrifugal plus gravity generalized forces: C_i = Σ_j c_ij sin(θi − θj) θ̇j², G_i = g b_i cos θi.
 template <class S>
-Vec5<S> bias_forces(const ModelConstants& m, const Vec5<S>& th, const Vec5<S>& thd) {
-  using std::cos;
-  using std::sin;
+Vec5<S> bias_forces(const ModelConstants& m, const ChainTrig<S>& t, const Vec5<S>& thd) {
   Vec5<S> h;
   for (int i = 0; i < 5; ++i) {
-    S v = m.gravity * m.b[i] * cos(th[i]);
+    S v = m.gravity * m.b[i] * t.cos[i];
     for (int j = 0; j < 5; ++j)
-      if (j != i) v += m.c(i, j) * sin(th[i] - th[j]) * thd[j] * thd[j];
+      if (j != i) v += m.c(i, j) * t.sin_diff(i, j) * thd[j] * thd[j];
     h[i] = v;
   }
   return h;
+}
+template <class S>
+Vec5<S> bias_forces(const ModelConstants& m, const Vec5<S>& th, const Vec5<S>& thd) {
+  return bias_forces(m, chain_trig(th), thd);
 }
 
 // Positions of the named points with foot 1 at the origin.
@@ -114,6 +162,15 @@ template <class S>
 Mat25<S> chain_jacobian(const Eigen::Matrix<double, 5, 1>& r, const Vec5<S>& th) {
   Mat25<S> J;
   for (int k = 0; k < 5; ++k) J.col(k) = r[k] * unit_perp(th[k]);
+  return J;
+}
+template <class S>
+Mat25<S> chain_jacobian(const Eigen::Matrix<double, 5, 1>& r, const ChainTrig<S>& t) {
+  Mat25<S> J;
+  for (int k = 0; k < 5; ++k) {
+    J(0, k) = r[k] * (-t.sin[k]);
+    J(1, k) = r[k] * t.cos[k];
+  }
   return J;
 }
 
@@ -171,7 +228,7 @@ Vec5<S> relabel_rates(const Vec5<S>& thd) {
   return o;
 }
 
-// The value of a double or of an AutoDiff scalar.
+// The value of a double or of a dual number.
 template <class S>
 double value_of(const S& x) {
   if constexpr (std::is_arithmetic_v<S>) return x;

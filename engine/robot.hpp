@@ -67,7 +67,7 @@ Limits default_limits();
 
 // Γmax of a template polyline [[ω, Γmax], ...] at joint rate |ω| = abs_rate (whose value is
 // rate_value): linear inside each segment, the end values outside. Templated on the scalar so that
-// the AutoDiff evaluation differentiates it inside a segment.
+// the dual evaluation differentiates it inside a segment.
 template <class S>
 S template_torque(const std::vector<std::array<double, 2>>& t, const S& abs_rate, double rate_value) {
   if (t.empty()) return S(0.0);

@@ -1,7 +1,7 @@
 // The physics of a half step, phase by phase: the gait's shape from its 18 parameters, then at one
 // instant the single-support state by (7)–(14) and (25), the double-support state by the closed
 // chain, (26) and the allocation (27)–(30). Templated on the scalar, shared by the node-wise
-// evaluation (gait.cpp, double and AutoDiff) and the trajectory sampler (trajectory.cpp, double).
+// evaluation (gait.cpp, double and dual numbers) and the trajectory sampler (trajectory.cpp, double).
 // Internal to the engine (namespace detail).
 #pragma once
 
@@ -10,14 +10,13 @@
 #include <cmath>
 
 #include <Eigen/Dense>
-#include <unsupported/Eigen/AutoDiff>
-
+#include "engine/dual.hpp"
 #include "engine/gait.hpp"
 #include "engine/model.hpp"
 
 namespace gaitsynth::detail {
 
-using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, kParameterCount, 1>>;
+using AD = Dual<kParameterCount>;  // values and gradients in the 18 parameters
 
 inline double val(double x) { return x; }
 inline double val(const AD& x) { return x.value(); }
@@ -39,8 +38,9 @@ S away_from_zero(const S& x, double floor) {
 template <class S, int N>
 struct Poly {
   std::array<S, N> c;
-  void eval(double s, S& v, S& d1, S& d2) const { eval_at(S(s), v, d1, d2); }
-  void eval_at(const S& s, S& v, S& d1, S& d2) const {
+  // s a double (the SS nodes) or a scalar S (DS: u depends on p)
+  template <class X>
+  void eval_at(const X& s, S& v, S& d1, S& d2) const {
     v = c[N - 1];
     d1 = S(0);
     d2 = S(0);
@@ -104,12 +104,12 @@ Poly<S, 7> hermite6_with_midpoint(const S& p0, const S& m0, const S& a0, const S
   return Poly<S, 7>{{h.c[0], h.c[1], h.c[2] + a, h.c[3] + b - 2.0 * a, c - 2.0 * b + a, b - 2.0 * c, c}};
 }
 
-// atan2(y, x) with the derivative of the same fixed size: Eigen's AutoDiff atan2 returns a
-// dynamic-size derivative vector, one heap allocation per call.
+// atan2(y, x), for doubles and duals: d atan2 = (x dy − y dx) / (x² + y²).
 inline double angle_of(double y, double x) { return std::atan2(y, x); }
 inline AD angle_of(const AD& y, const AD& x) {
   const double r2 = x.value() * x.value() + y.value() * y.value();
-  return AD(std::atan2(y.value(), x.value()), (y.derivatives() * x.value() - x.derivatives() * y.value()) / r2);
+  return AD::make(std::atan2(y.value(), x.value()),
+                  [&](int i) { return (y.derivative(i) * x.value() - x.derivative(i) * y.value()) / r2; });
 }
 
 // Inverse geometry of a leg: femur (hip→knee) and tibia (knee→foot) angles reaching `foot`
@@ -125,7 +125,7 @@ LegAngles<S> solve_leg(const Vec2<S>& hip, const Vec2<S>& foot, double femur, do
   using std::acos;
   using std::sqrt;
   Vec2<S> v = foot - hip;
-  // Foot on the hip: √ and atan2 have no derivative at 0 (AutoDiff gives NaN); a constant
+  // Foot on the hip: √ and atan2 have no derivative at 0 (a dual gives NaN); a constant
   // stand-in direction keeps values and gradients finite.
   if (val(v.squaredNorm()) < 1e-24) v = Vec2<S>(S(0), S(-1e-12));
   const S distance = sqrt(v.squaredNorm());
@@ -284,12 +284,12 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
       const std::array<S, 4>& slope = end == 0 ? slope_iss : slope_fss;
       for (int j = 0; j < 2; ++j) {
         S v, d1, d2;
-        g.ss_delta[j].eval(s, v, d1, d2);
+        g.ss_delta[j].eval_at(s, v, d1, d2);
         curv[j] = d2 * inv2;
       }
       Vec5<S> q_star;
       q_star << S(1), slope[0], slope[1], slope[2], slope[3];
-      const Vec5<S> th_star = m.T * q_star;
+      const Vec5<S> th_star = sparse_times(m.T, q_star);
       swing_curvatures_for_rest(m, end == 0 ? th_iss : th_fss, th_star, curv[0], curv[1], curv[2], curv[3]);
     }
     for (int j = 2; j < 4; ++j)
@@ -302,7 +302,7 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   g.alpha_dot_fss = p[kAlphaDotFss];
   Vec5<S> q_star_fss;
   q_star_fss << S(1), slope_fss[0], slope_fss[1], slope_fss[2], slope_fss[3];
-  g.th_star_fss = m.T * q_star_fss;
+  g.th_star_fss = sparse_times(m.T, q_star_fss);
 
   // DS: starts with the SS end velocity relabelled, ends with the SS start velocity.
   const Vec5<S> thd_ids = relabel_rates(Vec5<S>(g.th_star_fss * g.alpha_dot_fss));
@@ -358,16 +358,23 @@ GaitShape<S> build_shape(const ModelConstants& m, const Limits& limits, const Ei
   return g;
 }
 
-// SS geometry at s ∈ [0, 1] along α: θ(α), θ*, θ** and paper q (eq. 7–8).
+// SS geometry at s ∈ [0, 1] along α: θ(α), θ*, θ** and paper q (eq. 7–8). With θ̇ = θ* α̇ and
+// θ̈ = θ* α̈ + θ** α̇², the generalized forces M θ̈ + C + G and M·a_G are affine in α̈ and α̇²; their
+// coefficients depend on the node alone and are computed here, once per node (for the evaluator's
+// dual numbers the dynamics would otherwise be most of the gradient's cost).
 template <class S>
 struct SsGeometry {
   S alpha;
   Vec5<S> q, th, th_star, th_star2;
+  Vec5<S> inertia_star;          // M θ*
+  Vec5<S> inertia_star2;         // M θ** + C(θ, θ*), C_i = Σ_j c_ij sin(θi − θj) θ*j²
+  Vec5<S> b_cos;                 // b_i cos θi (G_i = g b_i cos θi, M·x_G = Σ b_i cos θi)
+  Vec2<S> com_star, com_star2;   // M·a_G = com_star α̈ + com_star2 α̇²
+  Vec2<S> swing_foot;            // position of foot 2
 };
 
 template <class S>
-SsGeometry<S> ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double s) {
-  SsGeometry<S> out;
+void ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double s, SsGeometry<S>& out) {
   out.alpha = g.alpha_iss + s * g.ss_dalpha;
   Vec5<S> q_star, q_star2;
   out.q[0] = out.alpha;
@@ -376,35 +383,58 @@ SsGeometry<S> ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double
   const S inv = 1.0 / g.ss_dalpha;
   for (int j = 0; j < 4; ++j) {
     S v, d1, d2;
-    g.ss_delta[j].eval(s, v, d1, d2);
+    g.ss_delta[j].eval_at(s, v, d1, d2);
     out.q[j + 1] = v;
     q_star[j + 1] = d1 * inv;
     q_star2[j + 1] = d2 * inv * inv;
   }
-  out.th = m.T * out.q + m.offset.cast<S>();
-  out.th_star = m.T * q_star;
-  out.th_star2 = m.T * q_star2;
+  out.th = sparse_times(m.T, out.q);
+  for (int i = 0; i < 5; ++i) out.th[i] += m.offset[i];
+  out.th_star = sparse_times(m.T, q_star);
+  out.th_star2 = sparse_times(m.T, q_star2);
+
+  const ChainTrig<S> t = chain_trig(out.th);
+  const Mat5<S> M = mass_matrix(m, t);
+  Vec5<S> star_sq;
+  for (int j = 0; j < 5; ++j) star_sq[j] = out.th_star[j] * out.th_star[j];
+  out.com_star = out.com_star2 = out.swing_foot = Vec2<S>::Zero();
+  for (int i = 0; i < 5; ++i) {
+    S a = val(M(i, i)) * out.th_star[i], b = val(M(i, i)) * out.th_star2[i];
+    for (int j = 0; j < 5; ++j) {
+      if (j == i) continue;
+      a += M(i, j) * out.th_star[j];
+      b += M(i, j) * out.th_star2[j] + m.c(i, j) * t.sin_diff(i, j) * star_sq[j];
+    }
+    out.inertia_star[i] = a;
+    out.inertia_star2[i] = b;
+    out.b_cos[i] = m.b[i] * t.cos[i];
+    const S bs = m.b[i] * out.th_star[i];
+    out.com_star += Vec2<S>(-bs * t.sin[i], bs * t.cos[i]);
+    const S b2 = m.b[i] * out.th_star2[i], bq = m.b[i] * star_sq[i];
+    out.com_star2 += Vec2<S>(-b2 * t.sin[i] - bq * t.cos[i], b2 * t.cos[i] - bq * t.sin[i]);
+    out.swing_foot += Vec2<S>(m.rho[i] * t.cos[i], m.rho[i] * t.sin[i]);
+  }
+}
+
+template <class S>
+SsGeometry<S> ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double s) {
+  SsGeometry<S> out;
+  ss_geometry(m, g, s, out);
   return out;
 }
 
-// f(α) = 1ᵀ M θ* (σ = f α̇), df/dα, and M·x_G (eqs. 9–11).
+// f(α) = 1ᵀ M θ* (σ = f α̇), df/dα = 1ᵀ(M θ** + C(θ, θ*)) and M·x_G (eqs. 9–11): the terms
+// Σ c_ij sin(θi − θj) θ*i θ*j of dM/dα θ* cancel in pairs (c symmetric, the sine odd).
 template <class S>
 void ss_momentum_terms(const ModelConstants& m, const SsGeometry<S>& geo, S& f, S& f_prime, S& mass_xg) {
-  using std::cos;
-  using std::sin;
-  const Mat5<S> M = mass_matrix(m, geo.th);
   f = S(0);
   f_prime = S(0);
-  for (int i = 0; i < 5; ++i) {
-    for (int j = 0; j < 5; ++j) {
-      f += M(i, j) * geo.th_star[j];
-      f_prime += M(i, j) * geo.th_star2[j];
-      if (i != j)
-        f_prime -= m.c(i, j) * sin(geo.th[i] - geo.th[j]) * (geo.th_star[i] - geo.th_star[j]) * geo.th_star[j];
-    }
-  }
   mass_xg = S(0);
-  for (int i = 0; i < 5; ++i) mass_xg += m.b[i] * cos(geo.th[i]);
+  for (int i = 0; i < 5; ++i) {
+    f += geo.inertia_star[i];
+    f_prime += geo.inertia_star2[i];
+    mass_xg += geo.b_cos[i];
+  }
 }
 
 // Friction law (2): motor torque = joint torque + Γs sign(ω) + Fv ω.
@@ -437,9 +467,12 @@ struct NodeState {
 };
 
 template <class S>
-Vec2<S> mass_com_acceleration(const ModelConstants& m, const Vec5<S>& th, const Vec5<S>& thd, const Vec5<S>& thdd) {
+Vec2<S> mass_com_acceleration(const ModelConstants& m, const ChainTrig<S>& t, const Vec5<S>& thd, const Vec5<S>& thdd) {
   Vec2<S> a = Vec2<S>::Zero();
-  for (int i = 0; i < 5; ++i) a += m.b[i] * (thdd[i] * unit_perp(th[i]) - thd[i] * thd[i] * unit(th[i]));
+  for (int i = 0; i < 5; ++i) {
+    const S tangential = m.b[i] * thdd[i], normal = m.b[i] * (thd[i] * thd[i]);
+    a += Vec2<S>(-tangential * t.sin[i] - normal * t.cos[i], tangential * t.cos[i] - normal * t.sin[i]);
+  }
   return a;
 }
 
@@ -450,13 +483,16 @@ void ss_dynamics(const ModelConstants& m, const EvaluationSettings& settings, co
   st.alpha_dot = alpha_dot;
   st.alpha_ddot = alpha_ddot;
   st.th = geo.th;
+  const S alpha_dot2 = alpha_dot * alpha_dot;
   st.thd = geo.th_star * alpha_dot;
-  st.thdd = geo.th_star * alpha_ddot + geo.th_star2 * (alpha_dot * alpha_dot);
-  const Vec5<S> generalized = mass_matrix(m, st.th) * st.thdd + bias_forces(m, st.th, st.thd);
+  st.thdd = geo.th_star * alpha_ddot + geo.th_star2 * alpha_dot2;
+  Vec5<S> generalized;  // M θ̈ + C + G
+  for (int i = 0; i < 5; ++i)
+    generalized[i] = geo.inertia_star[i] * alpha_ddot + geo.inertia_star2[i] * alpha_dot2 + m.gravity * geo.b_cos[i];
   st.tau_joint = m.P * generalized;
-  st.omega = m.B * st.thd;
+  st.omega = sparse_times(m.B, st.thd);
   st.tau_motor = st.tau_joint + friction_torque(m, settings, st.omega);
-  st.mass_acc_com = mass_com_acceleration(m, st.th, st.thd, st.thdd);
+  st.mass_acc_com = geo.com_star * alpha_ddot + geo.com_star2 * alpha_dot2;
   st.R1 = st.mass_acc_com + Vec2<S>(S(0), S(m.mass * m.gravity));
   st.R2 = Vec2<S>::Zero();
 }
@@ -518,17 +554,18 @@ void ds_kinematics(const ModelConstants& m, const Limits& limits, const GaitShap
 template <class S>
 bool ds_dynamics(const ModelConstants& m, const Limits& limits, const EvaluationSettings& settings, const S& d,
                  NodeState<S>& st) {
-  const Vec5<S> generalized = mass_matrix(m, st.th) * st.thdd + bias_forces(m, st.th, st.thd);
-  const Mat25<S> J2 = chain_jacobian(m.rho, st.th);
+  const ChainTrig<S> trig = chain_trig(st.th);
+  const Vec5<S> generalized = mass_matrix(m, trig) * st.thdd + bias_forces(m, trig, st.thd);
+  const Mat25<S> J2 = chain_jacobian(m.rho, trig);
   S moment = S(0);
   for (int i = 0; i < 5; ++i) moment += generalized[i];
   // Moment about foot 1 (26): 1ᵀ(Mθ̈ + C + G) = 1ᵀJ2ᵀR2 = (−y2, x2)·R2 = −d R2y, foot 2 at (−d, 0).
   const S R2y = -moment / d;
-  st.omega = m.B * st.thd;
+  st.omega = sparse_times(m.B, st.thd);
   const Vec4<S> fr = friction_torque(m, settings, st.omega);
   const Vec4<S> J = m.P * (generalized - J2.row(1).transpose() * R2y) + fr;
   const Vec4<S> K = m.P * J2.row(0).transpose();
-  st.mass_acc_com = mass_com_acceleration(m, st.th, st.thd, st.thdd);
+  st.mass_acc_com = mass_com_acceleration(m, trig, st.thd, st.thdd);
   const S R1y = st.mass_acc_com[1] + m.mass * m.gravity - R2y;
   const double mu = limits.friction_coefficient;
   S lo = -mu * R2y, hi = mu * R2y;

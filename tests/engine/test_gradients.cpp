@@ -163,7 +163,7 @@ TEST(Gradients, MatchCentralFiniteDifferencesWithSmoothTransitions) {
 }
 
 TEST(GradientEntryPoints, AgreeOnTheValuesUnderEveryFrictionLaw) {
-  // evaluate() and evaluate_with_gradient() are two code paths (double and AutoDiff); whatever
+  // evaluate() and evaluate_with_gradient() are two code paths (double and dual numbers); whatever
   // the friction law, they must report the same criterion, durations and rows.
   ASSERT_TRUE(feasible_optimum().feasible);
   const OptimizeRequest req = default_request(0.3);
