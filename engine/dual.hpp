@@ -5,7 +5,7 @@
 // Why not Eigen's AutoDiffScalar: its operators return expression templates over the derivative
 // vector, and in kernels as large as the gait evaluation GCC leaves the assignment loops of those
 // expressions out of line — one call per operation and a copy of the vector per temporary; half of
-// the gradient evaluation's time went there (docs/performance.md §2). Here every operator is a plain
+// the gradient evaluation's time went there (docs/method.md §4). Here every operator is a plain
 // loop over N doubles that the compiler inlines and vectorizes. The derivative formulas are
 // AutoDiffScalar's, operation for operation, so that values and gradients are unchanged; sin_cos
 // gives the sine and cosine of one angle from one evaluation of each.
@@ -128,6 +128,13 @@ Dual<N> sqrt(const Dual<N>& x) {
 template <int N>
 Dual<N> acos(const Dual<N>& x) {
   return x.chain(std::acos(x.value()), -1.0 / std::sqrt(1.0 - x.value() * x.value()));
+}
+
+// f(x) from f(value) and f'(value): a function computed on values (for a double, just f).
+inline double chain_rule(double, double f, double) { return f; }
+template <int N>
+Dual<N> chain_rule(const Dual<N>& x, double f, double slope) {
+  return x.chain(f, slope);
 }
 
 // Sine and cosine of one angle: for a dual, one sine and one cosine of the value serve both.

@@ -437,21 +437,25 @@ void ss_momentum_terms(const ModelConstants& m, const SsGeometry<S>& geo, S& f, 
   }
 }
 
-// Friction law (2): motor torque = joint torque + Γs sign(ω) + Fv ω.
+// Friction law (2): motor torque = joint torque + Γs sign(ω) + Fv ω, a function of each joint's ω
+// alone, so computed on values and carried to the derivatives by its slope (one dual operation).
 template <class S>
 Vec4<S> friction_torque(const ModelConstants& m, const EvaluationSettings& settings, const Vec4<S>& omega) {
-  using std::sqrt;
   Vec4<S> fr;
   const double eps = settings.friction_smoothing;
   for (int j = 0; j < 4; ++j) {
-    S sgn;
-    if (eps > 0) {
-      sgn = omega[j] / sqrt(omega[j] * omega[j] + eps * eps);
-    } else {
-      sgn = S(val(omega[j]) > 0 ? 1.0 : (val(omega[j]) < 0 ? -1.0 : 0.0));
+    const double w = val(omega[j]);
+    double torque = m.viscous[j] * w, slope = m.viscous[j];
+    if (settings.coulomb_friction) {
+      if (eps > 0) {
+        const double r = std::sqrt(w * w + eps * eps);  // sign(ω) ≈ ω/√(ω²+ε²)
+        torque += m.coulomb[j] * (w / r);
+        slope += m.coulomb[j] * (eps * eps / (r * r * r));
+      } else {
+        torque += m.coulomb[j] * (w > 0 ? 1.0 : (w < 0 ? -1.0 : 0.0));
+      }
     }
-    fr[j] = m.viscous[j] * omega[j];
-    if (settings.coulomb_friction) fr[j] += m.coulomb[j] * sgn;
+    fr[j] = chain_rule(omega[j], torque, slope);
   }
   return fr;
 }
