@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -99,8 +100,24 @@ class Dual {
     v_ -= b;
     return *this;
   }
-  Dual& operator*=(double b) { return *this = *this * b; }
+  Dual& operator*=(double b) {
+    v_ *= b;
+    for (int i = 0; i < N; ++i) d_[i] *= b;
+    return *this;
+  }
   Dual& operator/=(double b) { return *this = *this / b; }
+
+  // *this += a * b in one pass over the derivatives (the same roundings as the two operations)
+  Dual& add_product(double a, const Dual& b) {
+    v_ += a * b.v_;
+    for (int i = 0; i < N; ++i) d_[i] += b.d_[i] * a;
+    return *this;
+  }
+  Dual& add_product(const Dual& a, const Dual& b) {
+    v_ += a.v_ * b.v_;
+    for (int i = 0; i < N; ++i) d_[i] += a.d_[i] * b.v_ + b.d_[i] * a.v_;
+    return *this;
+  }
 
   // f(x) with f(v) = fv and f'(v) = slope
   Dual chain(double fv, double slope) const {
@@ -130,11 +147,16 @@ Dual<N> acos(const Dual<N>& x) {
   return x.chain(std::acos(x.value()), -1.0 / std::sqrt(1.0 - x.value() * x.value()));
 }
 
-// f(x) from f(value) and f'(value): a function computed on values (for a double, just f).
-inline double chain_rule(double, double f, double) { return f; }
-template <int N>
-Dual<N> chain_rule(const Dual<N>& x, double f, double slope) {
-  return x.chain(f, slope);
+// s += a * b for doubles and duals alike.
+template <class A>
+inline double& add_product(double& s, const A& a, double b) {
+  return s += a * b;
+}
+template <int N, class A, class B>
+Dual<N>& add_product(Dual<N>& s, const A& a, const B& b) {
+  if constexpr (std::is_same_v<A, double>) return s.add_product(a, b);
+  else if constexpr (std::is_same_v<B, double>) return s.add_product(b, a);
+  else return s.add_product(a, b);
 }
 
 // Sine and cosine of one angle: for a dual, one sine and one cosine of the value serve both.
@@ -143,10 +165,14 @@ inline void sin_cos(double a, double& s, double& c) {
   c = std::cos(a);
 }
 template <int N>
-void sin_cos(const Dual<N>& a, Dual<N>& s, Dual<N>& c) {
+void sin_cos(const Dual<N> a, Dual<N>& s, Dual<N>& c) {  // a by value: s or c may be a
   const double sv = std::sin(a.value()), cv = std::cos(a.value());
-  s = a.chain(sv, cv);
-  c = a.chain(cv, -sv);
+  s.value() = sv;
+  c.value() = cv;
+  for (int i = 0; i < N; ++i) {
+    s.derivatives()[i] = a.derivative(i) * cv;
+    c.derivatives()[i] = a.derivative(i) * -sv;
+  }
 }
 
 }  // namespace gaitsynth

@@ -61,8 +61,8 @@ struct ModelConstants {
 template <class S> inline Vec2<S> unit(const S& a) { S s, c; sin_cos(a, s, c); return {c, s}; }
 template <class S> inline Vec2<S> unit_perp(const S& a) { S s, c; sin_cos(a, s, c); return {-s, c}; }
 
-// A constant matrix of mostly zeros (T, B: entries 0 and ±1) times a vector: the zero entries
-// skipped, which for dual numbers saves most of a dense product's work.
+// A constant matrix times a vector, zero entries skipped (T and B hold 0 and ±1 only): for dual
+// numbers a plain loop of fused operations, without Eigen's product machinery and its copies.
 template <class S, int R, int C>
 Eigen::Matrix<S, R, 1> sparse_times(const Eigen::Matrix<double, R, C>& a, const Eigen::Matrix<S, C, 1>& x) {
   Eigen::Matrix<S, R, 1> y;
@@ -71,7 +71,7 @@ Eigen::Matrix<S, R, 1> sparse_times(const Eigen::Matrix<double, R, C>& a, const 
     for (int c = 0; c < C; ++c) {
       if (a(r, c) == 1) v += x[c];
       else if (a(r, c) == -1) v -= x[c];
-      else if (a(r, c) != 0) v += a(r, c) * x[c];
+      else if (a(r, c) != 0) add_product(v, a(r, c), x[c]);
     }
     y[r] = v;
   }
@@ -128,7 +128,7 @@ Vec5<S> bias_forces(const ModelConstants& m, const ChainTrig<S>& t, const Vec5<S
   for (int i = 0; i < 5; ++i) {
     S v = m.gravity * m.b[i] * t.cos[i];
     for (int j = 0; j < 5; ++j)
-      if (j != i) v += m.c(i, j) * t.sin_diff(i, j) * thd[j] * thd[j];
+      if (j != i) add_product(v, S(m.c(i, j) * t.sin_diff(i, j) * thd[j]), thd[j]);
     h[i] = v;
   }
   return h;

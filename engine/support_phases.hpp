@@ -44,10 +44,13 @@ struct Poly {
     v = c[N - 1];
     d1 = S(0);
     d2 = S(0);
-    for (int k = N - 2; k >= 0; --k) {  // Horner with derivatives
-      d2 = d2 * s + 2.0 * d1;
-      d1 = d1 * s + v;
-      v = v * s + c[k];
+    for (int k = N - 2; k >= 0; --k) {  // Horner with derivatives, in place
+      d2 *= s;
+      add_product(d2, 2.0, d1);
+      d1 *= s;
+      d1 += v;
+      v *= s;
+      v += c[k];
     }
   }
 };
@@ -402,8 +405,9 @@ void ss_geometry(const ModelConstants& m, const GaitShape<S>& g, double s, SsGeo
     S a = val(M(i, i)) * out.th_star[i], b = val(M(i, i)) * out.th_star2[i];
     for (int j = 0; j < 5; ++j) {
       if (j == i) continue;
-      a += M(i, j) * out.th_star[j];
-      b += M(i, j) * out.th_star2[j] + m.c(i, j) * t.sin_diff(i, j) * star_sq[j];
+      add_product(a, M(i, j), out.th_star[j]);
+      add_product(b, M(i, j), out.th_star2[j]);
+      add_product(b, S(m.c(i, j) * t.sin_diff(i, j)), star_sq[j]);
     }
     out.inertia_star[i] = a;
     out.inertia_star2[i] = b;
@@ -437,25 +441,21 @@ void ss_momentum_terms(const ModelConstants& m, const SsGeometry<S>& geo, S& f, 
   }
 }
 
-// Friction law (2): motor torque = joint torque + Γs sign(ω) + Fv ω, a function of each joint's ω
-// alone, so computed on values and carried to the derivatives by its slope (one dual operation).
+// Friction law (2): motor torque = joint torque + Γs sign(ω) + Fv ω.
 template <class S>
 Vec4<S> friction_torque(const ModelConstants& m, const EvaluationSettings& settings, const Vec4<S>& omega) {
+  using std::sqrt;
   Vec4<S> fr;
   const double eps = settings.friction_smoothing;
   for (int j = 0; j < 4; ++j) {
-    const double w = val(omega[j]);
-    double torque = m.viscous[j] * w, slope = m.viscous[j];
-    if (settings.coulomb_friction) {
-      if (eps > 0) {
-        const double r = std::sqrt(w * w + eps * eps);  // sign(ω) ≈ ω/√(ω²+ε²)
-        torque += m.coulomb[j] * (w / r);
-        slope += m.coulomb[j] * (eps * eps / (r * r * r));
-      } else {
-        torque += m.coulomb[j] * (w > 0 ? 1.0 : (w < 0 ? -1.0 : 0.0));
-      }
+    S sgn;
+    if (eps > 0) {
+      sgn = omega[j] / sqrt(omega[j] * omega[j] + eps * eps);
+    } else {
+      sgn = S(val(omega[j]) > 0 ? 1.0 : (val(omega[j]) < 0 ? -1.0 : 0.0));
     }
-    fr[j] = chain_rule(omega[j], torque, slope);
+    fr[j] = m.viscous[j] * omega[j];
+    if (settings.coulomb_friction) fr[j] += m.coulomb[j] * sgn;
   }
   return fr;
 }
@@ -493,7 +493,7 @@ void ss_dynamics(const ModelConstants& m, const EvaluationSettings& settings, co
   Vec5<S> generalized;  // M θ̈ + C + G
   for (int i = 0; i < 5; ++i)
     generalized[i] = geo.inertia_star[i] * alpha_ddot + geo.inertia_star2[i] * alpha_dot2 + m.gravity * geo.b_cos[i];
-  st.tau_joint = m.P * generalized;
+  st.tau_joint = sparse_times(m.P, generalized);
   st.omega = sparse_times(m.B, st.thd);
   st.tau_motor = st.tau_joint + friction_torque(m, settings, st.omega);
   st.mass_acc_com = geo.com_star * alpha_ddot + geo.com_star2 * alpha_dot2;
@@ -567,8 +567,8 @@ bool ds_dynamics(const ModelConstants& m, const Limits& limits, const Evaluation
   const S R2y = -moment / d;
   st.omega = sparse_times(m.B, st.thd);
   const Vec4<S> fr = friction_torque(m, settings, st.omega);
-  const Vec4<S> J = m.P * (generalized - J2.row(1).transpose() * R2y) + fr;
-  const Vec4<S> K = m.P * J2.row(0).transpose();
+  const Vec4<S> J = sparse_times(m.P, Vec5<S>(generalized - J2.row(1).transpose() * R2y)) + fr;
+  const Vec4<S> K = sparse_times(m.P, Vec5<S>(J2.row(0).transpose()));
   st.mass_acc_com = mass_com_acceleration(m, trig, st.thd, st.thdd);
   const S R1y = st.mass_acc_com[1] + m.mass * m.gravity - R2y;
   const double mu = limits.friction_coefficient;

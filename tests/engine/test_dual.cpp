@@ -61,7 +61,7 @@ TEST(Dual, ElementaryFunctionsAndSinCos) {
   expect_dual(cos(x), std::cos(a), -std::sin(a) * g);
   expect_dual(sqrt(x), std::sqrt(a), 0.5 / std::sqrt(a) * g);
   expect_dual(acos(x), std::acos(a), -1.0 / std::sqrt(1 - a * a) * g);
-  expect_dual(chain_rule(x, std::exp(a), std::exp(a)), std::exp(a), std::exp(a) * g);
+  expect_dual(x.chain(std::exp(a), std::exp(a)), std::exp(a), std::exp(a) * g);
   // sin_cos gives exactly what sin and cos give, for doubles and duals
   D s, c;
   sin_cos(x, s, c);
@@ -89,7 +89,7 @@ S composite(const Eigen::Matrix<S, 3, 1>& p) {
   Eigen::Matrix<S, 2, 1> u;
   sin_cos(S(v[0] * p[2]), u[0], u[1]);
   const S r = sqrt(S(v.squaredNorm() + 1.0));
-  return u.dot(v) / r + acos(S(0.3 * sin(p[0]))) - 2.0 / (cos(p[1]) + 3.0) + chain_rule(p[2], std::exp(value_of(p[2])), std::exp(value_of(p[2])));
+  return u.dot(v) / r + acos(S(0.3 * sin(p[0]))) - 2.0 / (cos(p[1]) + 3.0);
 }
 
 TEST(Dual, CompositeMatchesCentralDifferences) {
