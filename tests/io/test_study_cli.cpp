@@ -11,8 +11,7 @@ namespace {
 
 TEST(StudyCli, RunsTheCellsOnThreadsAndReplaysOne) {
   CliSandbox box("study_cli");
-  box.write("spec.json", R"({"base": {"solver": {"max_iterations": 40, "ss_intervals": 10, "ds_intervals": 6,
-      "verify_ss_intervals": 24, "verify_ds_intervals": 16}},
+  box.write("spec.json", R"({"base": {"solver": {"time_limit_s": 60}},
     "axes": [{"field": "robot.links.tibia.mass", "values": [3, 3.4]}], "speeds": [0.28, 0.32]})");
   const CommandRun r = box.run(GAITSYNTH_BINARY, "study --spec " + box.path("spec.json") + " --out " + box.path("cells.csv") +
                                                      " --threads 2 --results " + box.path("cells"));

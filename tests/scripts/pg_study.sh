@@ -51,11 +51,11 @@ for w in w1 w2 w3; do
 done
 pass "PostgreSQL 15 on port $PG_PORT, the API at $api, workers w1 w2 w3"
 
-# cheap cells: coarse search grids and an iteration cap (each a fraction of a second, all feasible)
+# the default solver: each cell a fraction of a second, all feasible (an iteration cap on coarse
+# grids, cheaper once, now costs more and ends some cells short of feasibility)
 cat >"$work/study.json" <<'JSON'
 {"name": "torso mass x femur length",
- "base": {"solver": {"max_iterations": 40, "ss_intervals": 10, "ds_intervals": 6, "verify_ss_intervals": 24,
-                     "verify_ds_intervals": 16, "time_limit_s": 120}},
+ "base": {"solver": {"time_limit_s": 120}},
  "axes": [{"field": "robot.links.torso.mass", "from": 10, "to": 14, "steps": 5},
           {"field": "robot.links.femur.length", "values": [0.38, 0.39, 0.4, 0.41]}],
  "speeds": [0.25, 0.3, 0.35]}

@@ -7,11 +7,10 @@
 namespace gaitsynth::server::test {
 namespace {
 
-// Cheap, feasible cells (coarse grids and an iteration cap): 2 torso masses × 3 speeds.
+// Cells of the default solver (each a fraction of a second, all feasible): 2 torso masses × 3 speeds.
 json small_study() {
   return json::parse(R"({"name": "masses",
-    "base": {"solver": {"max_iterations": 40, "ss_intervals": 10, "ds_intervals": 6, "verify_ss_intervals": 24,
-                        "verify_ds_intervals": 16, "time_limit_s": 60}},
+    "base": {"solver": {"time_limit_s": 60}},
     "axes": [{"field": "robot.links.torso.mass", "values": [11, 13]}],
     "speeds": {"from": 0.25, "to": 0.35, "steps": 3}})");
 }
