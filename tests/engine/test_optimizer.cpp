@@ -154,7 +154,7 @@ TEST(Optimizer, SameSeedSameResult) {
 // computable region and each crossing takes a projection (31) by an inner solve. Counted with those
 // inner evaluations, 4 random starts at 0.4 m/s took 14626 evaluations while each inner solve
 // started from the last defined point, 5332 when it starts from the last projection nearby
-// (docs/method.md §12).
+// (docs/method.md §12), 3917 with the cheaper gradient's roundings.
 TEST(Optimizer, RandomStartsStayWithinABudgetOfEvaluations) {
   OptimizeRequest q = rabbit_request(0.4);
   q.solver.multistart = 4;

@@ -82,8 +82,9 @@ namespace {
 // Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
 // evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep with the
 // preconditioned search and the exchange of the dense rows, docs/method.md §12, measured at most
-// 157 per point from 0.15 m/s up with Coulomb friction and 118 without; 775 and 306 at 0.1 m/s
-// (the projections' inner evaluations counted),
+// 145 per point from 0.15 m/s up with Coulomb friction and 176 without; 1573 and 310 at 0.1 m/s
+// (the projections' inner evaluations counted; 775 at 0.1 m/s before the gradient's roundings
+// changed: the slow end's path is sensitive to them),
 // whose optimum presses f > 0 and α̇ < 0 and, with friction, takes the dense polish; before
 // preconditioning: 559 and 2244).
 void expect_every_speed_optimal_within_budget(bool coulomb) {
