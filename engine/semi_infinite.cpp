@@ -124,9 +124,10 @@ std::vector<NlpProblem::LinearRow> linearized_dense_rows(const GaitEvaluator& de
 }
 
 NlpProblem::DenseCorrection dense_correction(const GaitEvaluator& search, const Evaluation& search_at_p,
-                                             const GaitEvaluator& dense, const Evaluation& dense_at_p) {
+                                             const GaitEvaluator& dense, const Evaluation& dense_at_p, bool gradients) {
+  using Row = Eigen::Matrix<double, 1, kParameterCount>;
   NlpProblem::DenseCorrection c;
-  c.criterion_gradient = dense_at_p.criterion_gradient - search_at_p.criterion_gradient;
+  if (gradients) c.criterion_gradient = dense_at_p.criterion_gradient - search_at_p.criterion_gradient;
   for (size_t gi = 0; gi < search.layout().groups.size(); ++gi) {
     const ConstraintGroup& g = search.layout().groups[gi];
     if (g.kind != ConstraintKind::kEquality) continue;
@@ -135,7 +136,7 @@ NlpProblem::DenseCorrection dense_correction(const GaitEvaluator& search, const 
       const int r = g.first_row + k, d = dense_first + k;
       c.rows.push_back(r);
       c.values.push_back(dense_at_p.g[d] - search_at_p.g[r]);
-      c.gradients.push_back(dense_at_p.jacobian.row(d) - search_at_p.jacobian.row(r));
+      c.gradients.push_back(gradients ? Row(dense_at_p.jacobian.row(d) - search_at_p.jacobian.row(r)) : Row::Zero());
     }
   }
   return c;

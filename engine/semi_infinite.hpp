@@ -31,11 +31,11 @@ std::vector<NlpProblem::LinearRow> linearized_dense_rows(const GaitEvaluator& de
                                                          double band, double pad);
 
 // The exchange's first-order correction (NlpProblem::DenseCorrection): the dense evaluation's
-// criterion gradient and equality rows (values and Jacobian rows) at p less the search grid's, both
-// evaluated with their gradients at the same p. The equality groups have no per-node rows: they map
-// one to one.
+// equality rows at p less the search grid's, and with `gradients` also the criterion's gradient and
+// the equalities' Jacobian rows (zero otherwise), both evaluated with their gradients at the same p.
+// The equality groups have no per-node rows: they map one to one.
 NlpProblem::DenseCorrection dense_correction(const GaitEvaluator& search, const Evaluation& search_at_p,
-                                             const GaitEvaluator& dense, const Evaluation& dense_at_p);
+                                             const GaitEvaluator& dense, const Evaluation& dense_at_p, bool gradients);
 
 // Adds to the one-row equalities' offsets (row + offset = 0) the signed dense value: what the
 // search grid's quadrature misses (the SS duration of a slow gait). Other rows are left as they are.

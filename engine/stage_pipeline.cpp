@@ -339,14 +339,12 @@ OptimizeResult StagePipeline::from_start(const Parameters& p0, int start_index) 
     std::optional<StageResult> stopped = until_verified("exchange", kExchangeRounds, [&] {
       verifier_.evaluate_with_gradient(p, verified_);  // its values are the verification's at p
       linearized_violation = verified_.g.maxCoeff();
-      ev.evaluate_with_gradient(p, search_at_p);
+      if (policy.correct_gradients) ev.evaluate_with_gradient(p, search_at_p);
+      else ev.evaluate(p, search_at_p);  // the correction takes its values only
       const std::vector<NlpProblem::LinearRow> rows =
           linearized_dense_rows(verifier_, verified_, kExchangeBand, policy.pad);
-      NlpProblem::DenseCorrection correction = dense_correction(ev, search_at_p, verifier_, verified_);
-      if (!policy.correct_gradients) {
-        correction.criterion_gradient.setZero();
-        for (auto& gradient : correction.gradients) gradient.setZero();
-      }
+      const NlpProblem::DenseCorrection correction =
+          dense_correction(ev, search_at_p, verifier_, verified_, policy.correct_gradients);
       const StageOptions options{.trust = kRefinementTrust, .linear_rows = &rows, .dense_correction = &correction};
       return run_stage(ev, p, NlpProblem::Mode::kFull, 5, options);
     }, [&] { return linearized_violation > policy.relinearize_violation; });

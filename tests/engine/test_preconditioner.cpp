@@ -307,7 +307,7 @@ TEST(Exchange, TheCorrectedSearchHasTheDenseFirstOrderWhereItWasMade) {
   Evaluation search = g.search.make_evaluation(), dense = g.dense.make_evaluation();
   g.search.evaluate_with_gradient(p, search);
   g.dense.evaluate_with_gradient(p, dense);
-  const NlpProblem::DenseCorrection c = dense_correction(g.search, search, g.dense, dense);
+  const NlpProblem::DenseCorrection c = dense_correction(g.search, search, g.dense, dense, true);
   NlpProblem problem(g.search, p, NlpProblem::Mode::kFull, 0.0, 100.0);
   problem.set_dense_correction(c);
   const Evaluation& at_p = problem.evaluate(problem.to_x(p).data());
