@@ -327,6 +327,7 @@ std::optional<Parameters> NlpProblem::best_feasible() const {
 void NlpProblem::project(const Parameters& p0) {
   if (!have_defined_) return;  // nothing to project onto: keep the finite safeguarded values
   NlpProblem inner(ev_, p0, Mode::kProject, kProjectionMargin, 1.0);
+  inner.should_stop = should_stop;  // a cancel or the time limit stops the inner solve at its next evaluation
   nlopt::opt opt(nlopt::LD_SLSQP, kParameterCount);
   inner.attach(opt);
   opt.set_maxeval(kProjectionEvaluations);
@@ -346,6 +347,10 @@ void NlpProblem::project(const Parameters& p0) {
     opt.optimize(x, f);
   } catch (const std::exception&) {
     // the inner solve's last point is still the best guess of p_M: checked just below
+  }
+  if (should_stop && should_stop()) {  // the outer solve stops at its next callback: e_ keeps its safeguarded values
+    if (on_projection) on_projection(inner.evaluations());
+    return;
   }
   Parameters pm = inner.to_p(x.data());
   Evaluation em = inner.evaluate(x.data());  // cached when the solve ended where it last evaluated
