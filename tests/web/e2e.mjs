@@ -325,6 +325,11 @@ async function main() {
   let firstJob;
   await step('submit a gait and watch its progress reach 100 %', async () => {
     await page.fill('#speed', '0.3');
+    // A plain gait at 0.3 m/s is solved in tens of milliseconds, before the page's event stream
+    // opens (the page then rightly shows queued → succeeded). Four random starts make it run for
+    // about a second, so there is a "running" to see; the field is emptied again afterwards.
+    await page.click('#solver-section > summary');
+    await page.fill('#f-solver-multistart', '4');
     // record every status and percentage the page shows while the job runs
     await page.evaluate(() => {
       window.__seen = { status: [], percent: [] };
@@ -348,6 +353,8 @@ async function main() {
     const seen = await page.evaluate(() => window.__seen);
     check(seen.status.includes('running'), `the page never showed the job running: ${seen.status.join(' → ')}`);
     log(`     statuses ${seen.status.join(' → ')}; percentages ${seen.percent.join(' ')}`);
+    await page.fill('#f-solver-multistart', '');
+    await page.click('#solver-section > summary');
   });
 
   await step('the result summary and the constraint table', async () => {
@@ -601,6 +608,9 @@ async function main() {
     await page.fill('#sweep-from', '0.2');
     await page.fill('#sweep-to', '0.4');
     await page.fill('#sweep-step', '0.1');
+    // three plain speeds are solved before the page's stream opens; two random starts at each
+    // (the solver section is still open from the cancel) leave a running sweep to see
+    await page.fill('#f-solver-multistart', '2');
     await page.evaluate(() => {
       window.__sweepTexts = [];
       new MutationObserver(() => window.__sweepTexts.push(document.getElementById('sweep-status').textContent))
@@ -612,6 +622,7 @@ async function main() {
     sweepJob = await page.evaluate(() => window.gaitsynth.sweep.sweep.id);
     const texts = await page.evaluate(() => window.__sweepTexts.filter((t) => t.startsWith('Sweep running')));
     check(texts.length > 0, 'no running status was shown');
+    await page.fill('#f-solver-multistart', '');
     let last = 0;
     for (const t of texts) {
       const m = /^Sweep running: (\d) of 3 done/.exec(t);

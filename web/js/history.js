@@ -58,6 +58,10 @@ export class HistoryPanel {
 
   render(jobs, append) {
     const list = $('history');
+    // A refresh rebuilds the list; a keyboard user's focus stays on the same job's same button
+    // (without this it fell to the page's body, and an Enter meant for "Open" went nowhere).
+    const focused = list.contains(document.activeElement) ? document.activeElement : null;
+    const keep = focused && { id: focused.closest('li')?.dataset.id, text: focused.textContent };
     if (!append) list.replaceChildren();
     for (const j of jobs) {
       if (this.pending.has(j.id)) continue;
@@ -82,6 +86,10 @@ export class HistoryPanel {
           el('div', { class: 'what' }, jobTitle(j), ' ', el('span', { class: 'badge', dataset: { status: j.status }, text: j.status })),
           el('div', { class: 'meta' }, ...richText(meta))),
         buttons));
+    }
+    if (keep && !list.contains(document.activeElement)) {
+      const again = [...list.querySelectorAll(`li[data-id="${keep.id}"] button`)].find((b) => b.textContent === keep.text);
+      if (again) again.focus();
     }
     this.markCurrent();
   }

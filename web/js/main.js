@@ -189,7 +189,9 @@ async function openGait(id, point) {
     `${point === null ? `job ${shortId(id)}` : `point ${point + 1} of sweep ${shortId(id)}`}).`);
 }
 
+let opensRequested = 0;  // how many times a job was opened: the start leaves the user's choice alone
 async function openJob(id, point = null) {
+  opensRequested++;
   let doc = store.get(id);
   try {
     // the list's entries leave out the convergence history: the job's own document has it
@@ -296,8 +298,11 @@ async function loadLimits() {
 }
 
 async function start() {
+  const opened = opensRequested;
   await Promise.all([loadLimits(), loadRobot(), history.load(), refreshServerStatus()]);
-  followAddress();
+  // the history is up before the rest: a job opened from it meanwhile is the one to show, not the
+  // address the page was loaded with (followed afterwards, it replaced the user's choice)
+  if (opensRequested === opened) followAddress();
 }
 
 start();
