@@ -120,10 +120,10 @@ void BM_Sweep(benchmark::State& state) {
 }
 BENCHMARK(BM_Sweep)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// The same sweep of 9 speeds (0.2 … 0.6 m/s) in one chain and in two chains on two threads, wall
-// time (the goal: two threads at most 0.6 of one).
+// The sweep of BM_Sweep in one chain and in two chains on two threads, wall time (the goal: two
+// threads at most 0.6 of one). The server's sweep job on one and two workers: bench/sweep_job.sh.
 void BM_SweepThreads(benchmark::State& state) {
-  const std::vector<double> speeds = speed_grid(0.2, 0.6, 0.05);
+  const std::vector<double> speeds = speed_grid(0.1, 0.8, 0.05);  // the paper's range, as BM_Sweep
   int feasible = 0;
   for (auto _ : state) {
     feasible = 0;

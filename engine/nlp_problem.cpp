@@ -54,12 +54,19 @@ NlpProblem::NlpProblem(const GaitEvaluator& ev, const Parameters& origin, Mode m
   for (const ConstraintGroup& g : ev.layout().groups)
     if (g.kind == ConstraintKind::kEquality)
       for (int r = 0; r < g.rows; ++r) row_margin_[g.first_row + r] = 0;
+  hold_defining_rows_inside();
+}
+
+void NlpProblem::hold_defining_rows_inside() {
+  if (mode_ != Mode::kFull) return;
+  for (int r : defining_rows_) row_margin_[r] = std::max(row_margin_[r], kDefiningRowMargin);
 }
 
 void NlpProblem::set_row_margins(const std::vector<double>& margins) {
   for (const ConstraintGroup& g : ev_.layout().groups)
     for (int r = g.first_row; r < g.first_row + g.rows; ++r)
       row_margin_[r] = (g.kind == ConstraintKind::kEquality ? 0.0 : margin_) + margins[r];
+  hold_defining_rows_inside();
 }
 
 // SLSQP's cost grows with the number of rows, and most rows (joint rates, torque template, far-off

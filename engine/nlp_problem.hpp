@@ -124,6 +124,8 @@ class NlpProblem {
   std::function<bool()> should_stop;
 
  private:
+  // In the full problem, the rows that define the step keep at least kDefiningRowMargin.
+  void hold_defining_rows_inside();
   void check_stop();
   void box_rows(unsigned m, double* result, const double* x, double* grad) const;
   bool linear_rows_hold(const Parameters& p) const;

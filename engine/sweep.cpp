@@ -20,6 +20,14 @@ struct Chain {
   size_t begin = 0, end = 0, first = 0;
 };
 
+// How far along the secant through a chain's two last points the next warm start is taken
+// (0: the last point itself), at the slow speeds only (expected_cost above 1), where the optimum
+// moves fast with the speed. Measured down to 0.1 m/s from 0.2–0.35 m/s: 0.1 m/s took 834–955
+// evaluations from the last point, 723–850 along the whole secant, 654–704 along half of it. At
+// the other speeds of 0.1–0.8 m/s half the secant saved 2 % of the evaluations and, with the
+// Coulomb law's nearby optima, took 0.5 m/s to another one 0.1 % higher.
+constexpr double kSecantDamping = 0.5;
+
 // Where walking is easiest (a moderate Froude speed, v/√(gL) ≈ 0.12): a chain starts at its speed
 // nearest to it, so that its first, cold-started point is its most reliable one.
 size_t easiest_index(const std::vector<double>& order, size_t begin, size_t end, const Robot& robot) {
@@ -32,9 +40,10 @@ size_t easiest_index(const std::vector<double>& order, size_t begin, size_t end,
 
 // What a speed is expected to cost, in typical points: slow gaits cost far more (their optimum
 // lies against f > 0 and α̇ < 0 through mid-stance, and they take the dense polish, docs/method.md
-// §12). Measured in a 0.1–0.8 m/s sweep: 0.59 s at 0.1 m/s, 0.03–0.15 s at every other speed; 5.6 s
-// at 0.05 m/s. (v_ref / v)⁴ below v_ref = 0.068 √(gL) (0.19 m/s for RABBIT) gives 13 at 0.1 and 208
-// at 0.05.
+// §12). Measured in a 0.1–0.8 m/s sweep when this was fitted: 0.59 s at 0.1 m/s, 0.03–0.15 s at
+// every other speed; 5.6 s at 0.05 m/s (now 0.31 s, 0.01–0.08 s and 6.3 s). (v_ref / v)⁴ below
+// v_ref = 0.068 √(gL) (0.19 m/s for RABBIT) gives 13 at 0.1 and 208 at 0.05; the split it makes of
+// the paper's range on two threads (after 0.2 m/s) gives chains of 0.40 and 0.37 s.
 double expected_cost(double speed, const Robot& robot) {
   const double reference = 0.068 * std::sqrt(robot.gravity * robot.leg_length());
   return speed >= reference ? 1.0 : std::pow(reference / speed, 4);
@@ -116,7 +125,8 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
   std::vector<char> solved(n, 0);
   for (size_t i = 0; i < n; ++i) points[i].speed = order[i];
 
-  auto solve = [&](size_t i, const std::optional<Parameters>& neighbour) {
+  // `start`: the warm start predicted along the chain, `neighbour`: the last point solved (feasible)
+  auto solve = [&](size_t i, const std::optional<Parameters>& start, const std::optional<Parameters>& neighbour) {
     ProgressCallback point_progress;
     if (progress)
       point_progress = [&, i](const Progress& p) {
@@ -128,9 +138,14 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
       };
     OptimizeRequest r = base;
     r.speed = order[i];
-    r.warm_start = neighbour;
+    r.warm_start = start;
     OptimizeResult res = optimize(r, point_progress, cancel);
-    if (!res.feasible && neighbour && !cancelled()) {
+    if (!res.feasible && start != neighbour && neighbour && !cancelled()) {
+      r.warm_start = neighbour;  // the prediction did not carry over: the neighbour's gait itself
+      OptimizeResult plain = optimize(r, point_progress, cancel);
+      if (better(plain, res)) res = plain;
+    }
+    if (!res.feasible && r.warm_start && !cancelled()) {
       r.warm_start.reset();  // the neighbour's gait did not carry over: start afresh
       OptimizeResult fresh = optimize(r, point_progress, cancel);
       if (better(fresh, res)) res = fresh;
@@ -141,14 +156,32 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
       solved[i] = 1;
       out[i] = res;
     }
-    return res.feasible ? std::optional<Parameters>(res.parameters) : neighbour;
+    return res.feasible ? std::optional<Parameters>(res.parameters) : std::nullopt;
+  };
+  // One direction of a chain from its first point: each speed warm-started from the secant through
+  // the two last feasible points (docs/method.md §12 item 8), or from the last one alone.
+  auto run_outward = [&](const Chain& c, std::optional<Parameters> last, bool upward) {
+    Parameters before = Parameters::Zero();  // the feasible point solved before `last`, if any
+    bool have_before = false;
+    double v_last = order[c.first], v_before = 0;
+    const auto next = [&](size_t i) -> std::optional<size_t> {
+      if (upward) return i + 1 < c.end ? std::optional<size_t>(i + 1) : std::nullopt;
+      return i > c.begin ? std::optional<size_t>(i - 1) : std::nullopt;
+    };
+    for (std::optional<size_t> i = next(c.first); i && !cancelled(); i = next(*i)) {
+      std::optional<Parameters> start = last;
+      if (last && have_before && expected_cost(order[*i], base.robot) > 1.0)
+        start = Parameters(*last + kSecantDamping * ((order[*i] - v_last) / (v_last - v_before)) * (*last - before));
+      const std::optional<Parameters> solved = solve(*i, start, last);
+      if (!solved) continue;
+      if (last) before = *last, v_before = v_last, have_before = true;
+      last = solved, v_last = order[*i];
+    }
   };
   auto run_chain = [&](const Chain& c) {
-    const std::optional<Parameters> middle = solve(c.first, base.warm_start);
-    std::optional<Parameters> previous = middle;
-    for (size_t i = c.first + 1; i < c.end && !cancelled(); ++i) previous = solve(i, previous);
-    previous = middle;
-    for (size_t i = c.first; i-- > c.begin && !cancelled();) previous = solve(i, previous);
+    const std::optional<Parameters> first = solve(c.first, base.warm_start, base.warm_start);
+    run_outward(c, first ? first : base.warm_start, true);
+    if (!cancelled()) run_outward(c, first ? first : base.warm_start, false);
   };
 
   // Contiguous chains of nearly equal expected cost, at most one per thread.

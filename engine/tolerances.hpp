@@ -23,8 +23,17 @@ inline constexpr double kStageStepTolerance = 1e-7;
 inline constexpr double kStageCriterionTolerance = 1e-10;
 
 // The projection (31) onto the computable region aims this far inside it (scaled rows), so that
-// the projected point is computable despite rounding.
-inline constexpr double kProjectionMargin = 1e-6;
+// the projected point is computable despite rounding and inside the full problem's own margin on
+// those rows (kDefiningRowMargin below): with both at 1e-6, random starts at 0.3–0.7 m/s took 35265
+// evaluations in all, with 1e-5 here 30615 (34459 before either margin).
+inline constexpr double kProjectionMargin = 1e-5;
+
+// The full problem holds the rows that define the step (levels 0–4) this far inside their limits.
+// SLSQP meets an active row from outside, and beyond a defining row no step exists: at 0.1 m/s,
+// where the optimum lies against f > 0 in SS, the search crept towards it for hundreds of
+// evaluations through points it could not count as feasible (warm-started from 0.15 m/s: 860–1570
+// evaluations depending on the path there; with this margin 830–960, the criterion 2e-8 higher).
+inline constexpr double kDefiningRowMargin = 1e-6;
 
 // Reaching levels 0–4 (stage 1) aims this far inside each level's rows.
 inline constexpr double kReachLevelMargin = 1e-3;

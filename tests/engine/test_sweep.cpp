@@ -82,11 +82,11 @@ namespace {
 // Every speed of the paper's range ends `optimal` (the solver's own convergence test, not the
 // evaluation cap) within a budget of evaluations set from measurements (a 2-thread sweep with the
 // preconditioned search and the exchange of the dense rows, docs/method.md §12, measured at most
-// 145 per point from 0.15 m/s up with Coulomb friction and 176 without; 1573 and 310 at 0.1 m/s
-// (the projections' inner evaluations counted; 775 at 0.1 m/s before the gradient's roundings
-// changed: the slow end's path is sensitive to them),
-// whose optimum presses f > 0 and α̇ < 0 and, with friction, takes the dense polish; before
-// preconditioning: 559 and 2244).
+// 145 per point from 0.15 m/s up with Coulomb friction and 165 without; 686 and 306 at 0.1 m/s,
+// whose optimum presses f > 0 and α̇ < 0 and, with friction, takes the dense polish. 0.1 m/s with
+// friction took 775–1573 depending on the path there until the defining rows were held inside
+// (kDefiningRowMargin: 830–960 from any of 0.15–0.4 m/s) and the slow end warm-started along the
+// secant (engine/sweep.cpp); before preconditioning: 559 and 2244).
 void expect_every_speed_optimal_within_budget(bool coulomb) {
   OptimizeRequest base;
   base.robot = rabbit();
@@ -96,7 +96,7 @@ void expect_every_speed_optimal_within_budget(bool coulomb) {
   const std::vector<OptimizeResult> s = sweep(base, speeds, {}, nullptr, 2);
   ASSERT_EQ(s.size(), speeds.size());
   for (size_t i = 0; i < s.size(); ++i) {
-    const long budget = speeds[i] < 0.125 ? 2000 : 300;
+    const long budget = speeds[i] < 0.125 ? 1000 : 300;
     EXPECT_EQ(s[i].status, OptimizeStatus::kOptimal) << speeds[i] << ": " << io::status_name(s[i].status);
     EXPECT_LE(s[i].evaluations, budget) << speeds[i];
   }

@@ -6,7 +6,10 @@
 #include <random>
 #include <set>
 #include <string>
+#include <vector>
 
+#include "engine/nlp_problem.hpp"
+#include "engine/tolerances.hpp"
 #include "tests/engine/test_support.hpp"
 
 namespace gaitsynth::test {
@@ -175,6 +178,43 @@ TEST_F(Undefined, DegenerateAndWildPointsStayFinite) {
       const Outcome o = outcome(ev, p);
       EXPECT_TRUE(o.finite && o.finite_gradient) << kParameterNames[i] << " = " << v;
     }
+}
+
+// The full problem asks the rows that define the step to hold kDefiningRowMargin inside their
+// limits (SLSQP meets an active row from outside, where no step exists); the other rows at their
+// limits; a learned margin (set_row_margins) adds to neither's floor. Reaching the levels keeps its
+// own, larger margin.
+TEST_F(Undefined, TheFullProblemHoldsTheDefiningRowsInside) {
+  const Parameters p = optimum();
+  Evaluation e = ev.make_evaluation();
+  ev.evaluate(p, e);
+  std::vector<char> defining(ev.layout().rows, 0);
+  for (const ConstraintGroup& g : ev.layout().groups)
+    if (g.required_for_evaluation) std::fill_n(defining.begin() + g.first_row, g.rows, 1);
+  const auto solver_rows = [&](NlpProblem& problem) {
+    const std::vector<int>& rows = problem.inequality_rows();
+    std::vector<double> values(rows.size());
+    const std::vector<double> x = problem.to_x(p);
+    problem.constraints(rows, true, static_cast<unsigned>(rows.size()), values.data(), x.data(), nullptr);
+    return values;
+  };
+  NlpProblem full(ev, p, NlpProblem::Mode::kFull, 0.0, 1.0);
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) full.set_row_margins(std::vector<double>(ev.layout().rows, 0.0));
+    const std::vector<double> values = solver_rows(full);
+    int defining_rows = 0;
+    for (size_t k = 0; k < values.size(); ++k) {
+      const int r = full.inequality_rows()[k];
+      const double margin = defining[r] ? kDefiningRowMargin : 0.0;
+      defining_rows += defining[r];
+      EXPECT_NEAR(values[k], e.g[r] + margin, 1e-12) << "row " << r << " pass " << pass;
+    }
+    EXPECT_GT(defining_rows, 10);
+  }
+  NlpProblem reach(ev, p, NlpProblem::Mode::kReachLevels, kReachLevelMargin, 1.0);
+  const std::vector<double> values = solver_rows(reach);
+  for (size_t k = 0; k < values.size(); ++k)
+    EXPECT_NEAR(values[k], e.g[reach.inequality_rows()[k]] + kReachLevelMargin, 1e-12);
 }
 
 }  // namespace
