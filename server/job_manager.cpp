@@ -208,8 +208,11 @@ JobRecord JobManager::cancel(const std::string& id) {
                                                                                                to_string(stored->status)));
   }
   const std::shared_ptr<ActiveJob> job = it->second;
-  if (job->record.status == JobStatus::kQueued) {
-    queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+  // still in the queue: it ends here; taken from it by a worker that is storing its start, it is
+  // stopped like a running job (its token is checked before the first evaluation)
+  const auto queued = std::find(queue_.begin(), queue_.end(), id);
+  if (job->record.status == JobStatus::kQueued && queued != queue_.end()) {
+    queue_.erase(queued);
     job->record.status = JobStatus::kCancelled;
     job->record.cancel_requested = true;
     job->record.finished_at = now_ms();
@@ -397,12 +400,28 @@ void JobManager::on_simulation_progress(ActiveJob& job, const json& progress) {
 }
 
 void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
+  // The start is stored before anyone is told: a client that saw `running` finds it so after a
+  // crash too (re-queued with the interruption noted), not `queued` as if it had never started.
   JobRecord record;
   {
     std::lock_guard lock(mutex_);
-    job->record.status = JobStatus::kRunning;
-    job->record.started_at = now_ms();
-    job->record.attempts += 1;  // `error` keeps a re-queue note until the job ends
+    record = job->record;
+    ++running_;
+  }
+  record.status = JobStatus::kRunning;
+  record.started_at = now_ms();
+  record.attempts += 1;  // `error` keeps a re-queue note until the job ends
+  record.progress = nullptr;
+  try {
+    storage_.update(record);
+  } catch (const std::exception& e) {
+    log_event(spdlog::level::err, "storage_error", {{"id", record.id}, {"what", e.what()}});
+  }
+  {
+    std::lock_guard lock(mutex_);
+    job->record.status = record.status;
+    job->record.started_at = record.started_at;
+    job->record.attempts = record.attempts;
     job->record.progress = nullptr;
     job->convergence = ConvergenceHistory();
     job->simulation_progress = nullptr;
@@ -410,15 +429,9 @@ void JobManager::run(const std::shared_ptr<ActiveJob>& job) {
     job->deadline = job->started + std::chrono::hours(24 * 365);  // set once the request is read
     job->last_notify = job->last_persist = job->started;
     ++job->version;
-    ++running_;
-    record = job->record;
+    record = job->record;  // with a cancel that came in meanwhile
   }
   change_cv_.notify_all();
-  try {
-    storage_.update(record);
-  } catch (const std::exception& e) {
-    log_event(spdlog::level::err, "storage_error", {{"id", record.id}, {"what", e.what()}});
-  }
   transition_log(record, "queued");
 
   JobStatus status = JobStatus::kSucceeded;
