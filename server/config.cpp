@@ -109,7 +109,7 @@ const std::vector<ConfigField>& config_fields() {
       GS_INT("--workers", "GAITSYNTH_WORKERS", "threads", 0, 64, workers,
              "optimization worker threads; 0 (with --store): an API front end, `gaitsynth worker` runs the jobs"),
       GS_INT("--queue-length", "GAITSYNTH_QUEUE_LENGTH", "jobs", 1, 100000, queue_length,
-             "jobs waiting for a worker; beyond it POST answers 503 with Retry-After"),
+             "single jobs waiting for a worker (study cells wait behind them, uncounted); beyond it POST answers 503 with Retry-After"),
       ConfigField{"--token", "GAITSYNTH_TOKEN", "", "8 to 256 printable characters",
                   "bearer token required on /v1/* and /metrics (`Authorization: Bearer ...`); empty: none",
                   [](const ServerConfig& c) { return c.token.empty() ? std::string() : std::string("(set)"); },

@@ -55,7 +55,7 @@ RecoveryReport JobManager::start() {
       auto job = std::make_shared<ActiveJob>();
       job->record = std::move(*record);
       active_[id] = job;
-      queue_.push_back(id);  // restored jobs may exceed queue_length: they were accepted before
+      queue_for(job->record.kind).push_back(id);  // restored jobs may exceed queue_length: they were accepted before
     }
   }
   for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this, i] { worker_loop(i); });
@@ -149,7 +149,7 @@ void JobManager::submit_study(StudyRecord& study, std::vector<JobRecord>& cells)
       auto job = std::make_shared<ActiveJob>();
       job->record = record;
       active_[record.id] = job;
-      queue_.push_back(record.id);  // a study is one submission: its cells may exceed --queue-length
+      cell_queue_.push_back(record.id);
     }
   }
   queue_cv_.notify_all();
@@ -210,9 +210,10 @@ JobRecord JobManager::cancel(const std::string& id) {
   const std::shared_ptr<ActiveJob> job = it->second;
   // still in the queue: it ends here; taken from it by a worker that is storing its start, it is
   // stopped like a running job (its token is checked before the first evaluation)
-  const auto queued = std::find(queue_.begin(), queue_.end(), id);
-  if (job->record.status == JobStatus::kQueued && queued != queue_.end()) {
-    queue_.erase(queued);
+  std::deque<std::string>& waiting = queue_for(job->record.kind);
+  const auto queued = std::find(waiting.begin(), waiting.end(), id);
+  if (job->record.status == JobStatus::kQueued && queued != waiting.end()) {
+    waiting.erase(queued);
     job->record.status = JobStatus::kCancelled;
     job->record.cancel_requested = true;
     job->record.finished_at = now_ms();
@@ -288,7 +289,7 @@ JobSnapshot JobManager::wait_for_change(const std::string& id, std::uint64_t see
 std::size_t JobManager::queue_length() const {
   if (shared_) return shared_->queue_length();
   std::lock_guard lock(mutex_);
-  return queue_.size();
+  return queue_.size() + cell_queue_.size();
 }
 
 long JobManager::claims() const { return shared_ ? shared_->claims() : 0; }
@@ -310,10 +311,11 @@ void JobManager::worker_loop(int index) {
     std::shared_ptr<ActiveJob> job;
     {
       std::unique_lock lock(mutex_);
-      queue_cv_.wait(lock, [&] { return workers_stop_.load() || !queue_.empty(); });
+      queue_cv_.wait(lock, [&] { return workers_stop_.load() || !queue_.empty() || !cell_queue_.empty(); });
       if (workers_stop_) return;
-      const std::string id = queue_.front();
-      queue_.pop_front();
+      std::deque<std::string>& next = queue_.empty() ? cell_queue_ : queue_;
+      const std::string id = next.front();
+      next.pop_front();
       const auto it = active_.find(id);
       if (it == active_.end()) continue;
       job = it->second;

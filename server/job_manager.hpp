@@ -123,7 +123,13 @@ class JobManager {
   std::condition_variable change_cv_;   // SSE streams: some job changed
   std::condition_variable idle_cv_;     // shutdown: a running job ended
   std::map<std::string, std::shared_ptr<ActiveJob>> active_;  // queued and running
+  // Waiting jobs, oldest first: the single jobs (optimizations, sweeps, simulations) and, behind
+  // them, the cells of the studies: a worker takes a single job whenever one waits, so that a
+  // study of thousands of cells does not hold back a gait someone is waiting for at the page, and
+  // only single jobs count toward --queue-length.
   std::deque<std::string> queue_;
+  std::deque<std::string> cell_queue_;
+  std::deque<std::string>& queue_for(JobKind kind) { return kind == JobKind::kStudyCell ? cell_queue_ : queue_; }
   std::atomic<std::uint64_t> deletions_{0};  // bumped (under mutex_) when a job is deleted
   // Records of finished jobs (immutable until deleted), so that polling does not read the storage.
   std::map<std::string, JobRecord> finished_;

@@ -167,19 +167,24 @@ class PostgresStorage final : public Storage {
     ClaimedJob claimed;
     claimed.lease_token = random_token();
     return with_connection([&](pqxx::connection& c) -> std::optional<ClaimedJob> {
-      pqxx::work w(c);
-      const pqxx::result r = w.exec_params(
-          std::string("WITH next AS (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
-                      "FOR UPDATE SKIP LOCKED) "
-                      "UPDATE jobs SET status = 'running', attempts = jobs.attempts + 1, started_at = " GS_NOW_MS
-                      ", progress = NULL, lease_token = $1, lease_expires_at = " GS_NOW_MS " + $2::BIGINT, worker = $3 "
-                      "FROM next WHERE jobs.seq = next.seq RETURNING ") +
-              prefixed_columns(),
-          claimed.lease_token, lease_ms(lease_s), worker);
-      w.commit();
-      if (r.empty()) return std::nullopt;
-      claimed.record = job_from_row(r[0]);
-      return claimed;
+      // single jobs before study cells (JobManager's queues do the same in one process), each by
+      // its own partial index
+      for (const char* kind : {"kind <> 'study_cell'", "kind = 'study_cell'"}) {
+        pqxx::work w(c);
+        const pqxx::result r = w.exec_params(
+            std::string("WITH next AS (SELECT seq FROM jobs WHERE status = 'queued' AND ") + kind +
+                " ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED) "
+                "UPDATE jobs SET status = 'running', attempts = jobs.attempts + 1, started_at = " GS_NOW_MS
+                ", progress = NULL, lease_token = $1, lease_expires_at = " GS_NOW_MS " + $2::BIGINT, worker = $3 "
+                "FROM next WHERE jobs.seq = next.seq RETURNING " +
+                prefixed_columns(),
+            claimed.lease_token, lease_ms(lease_s), worker);
+        w.commit();
+        if (r.empty()) continue;
+        claimed.record = job_from_row(r[0]);
+        return claimed;
+      }
+      return std::optional<ClaimedJob>{};
     });
   }
 
@@ -348,6 +353,14 @@ class PostgresStorage final : public Storage {
       const pqxx::result r = t.exec_params("SELECT document, etag FROM results WHERE job_id = $1", id);
       if (r.empty()) return std::nullopt;
       return StoredResult{text(r[0][0]), text(r[0][1])};
+    });
+  }
+
+  long count_queued_single_jobs() override {
+    return with_connection([&](pqxx::connection& c) {
+      pqxx::read_transaction t(c);
+      return static_cast<long>(
+          integer(t.exec1("SELECT COUNT(*) FROM jobs WHERE status = 'queued' AND kind <> 'study_cell'")[0]));
     });
   }
 

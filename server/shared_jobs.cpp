@@ -47,7 +47,7 @@ RecoveryReport SharedJobs::start() {
 }
 
 JobRecord SharedJobs::submit(const JobRequest& request, json warm_start_parameters) {
-  if (queue_length() >= static_cast<std::size_t>(config_.queue_length)) {
+  if (storage_.count_queued_single_jobs() >= config_.queue_length) {
     metrics_.queue_rejected++;
     throw JobError(JobErrorKind::kQueueFull, "queue_full",
                    "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later", "", 5);

@@ -280,11 +280,19 @@ class SqliteStorage final : public Storage {
     std::lock_guard lock(write_mutex_);
     const TimestampMs now = now_ms();
     std::string id;
-    {
-      Statement s(writer_, "SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1");
-      if (!s.step()) return std::nullopt;
-      id = s.text(0);
+    // single jobs before study cells (JobManager's queues do the same in one process), each by
+    // its own partial index (named: SQLite's planner would rather scan the queued rows by status)
+    for (const char* pick : {"SELECT id FROM jobs INDEXED BY jobs_queued_single WHERE status = 'queued' "
+                             "AND kind <> 'study_cell' ORDER BY seq LIMIT 1",
+                             "SELECT id FROM jobs INDEXED BY jobs_queued_cells WHERE status = 'queued' "
+                             "AND kind = 'study_cell' ORDER BY seq LIMIT 1"}) {
+      Statement s(writer_, pick);
+      if (s.step()) {
+        id = s.text(0);
+        break;
+      }
     }
+    if (id.empty()) return std::nullopt;
     ClaimedJob claimed;
     claimed.lease_token = random_token();
     {
@@ -603,6 +611,12 @@ class SqliteStorage final : public Storage {
       throw;
     }
     return removed;
+  }
+
+  long count_queued_single_jobs() override {
+    Reader r(*this);
+    Statement s(r.db, "SELECT COUNT(*) FROM jobs INDEXED BY jobs_queued_single WHERE status = 'queued' AND kind <> 'study_cell'");
+    return s.step() ? static_cast<long>(s.integer(0)) : 0;
   }
 
   std::map<JobStatus, long> count_by_status() override {

@@ -96,6 +96,8 @@ class Storage {
   virtual std::vector<std::string> queued_ids() = 0;  // in submission order
   virtual std::optional<StoredResult> result(const std::string& id) = 0;
   virtual std::map<JobStatus, long> count_by_status() = 0;
+  // Queued jobs other than study cells: what --queue-length bounds.
+  virtual long count_queued_single_jobs() = 0;
 
   virtual int schema_version() const = 0;
 
@@ -170,6 +172,6 @@ std::unique_ptr<Storage> open_storage(const std::string& store_url, const std::s
 std::string random_token();
 
 // The schema version this build writes (the last migration of server/migrations.cpp).
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 }  // namespace gaitsynth::server

@@ -190,6 +190,37 @@ TEST_P(StorageContract, ClaimsTheOldestQueuedJobWithAFreshLease) {
   EXPECT_FALSE(store().claim("worker-d", 30));
 }
 
+// A study of thousands of cells must not hold back a single job submitted after it: single jobs
+// are claimed first, and only they count toward --queue-length.
+TEST_P(StorageContract, SingleJobsGoBeforeOlderStudyCellsAndAloneCountTowardTheQueue) {
+  StudyRecord study;
+  study.id = random_token();
+  study.spec = {{"axes", json::array()}, {"speeds", {0.2, 0.3}}};
+  study.cells = 2;
+  study.created_at = 1700000000000;
+  std::vector<JobRecord> cells;
+  for (int i = 0; i < 2; ++i) {
+    JobRecord c = queued_job(100 + i);
+    c.kind = JobKind::kStudyCell;
+    c.request["study"] = {{"id", study.id}, {"index", i}};
+    cells.push_back(c);
+  }
+  store().insert_study(study, cells);
+  EXPECT_EQ(store().count_queued_single_jobs(), 0);
+  JobRecord single = queued_job(1);
+  store().insert(single);
+  EXPECT_EQ(store().count_queued_single_jobs(), 1);
+  EXPECT_EQ(store().count_by_status().at(JobStatus::kQueued), 3);
+  const auto first = store().claim("worker-a", 30);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->record.id, single.id);
+  EXPECT_EQ(store().count_queued_single_jobs(), 0);
+  const auto second = store().claim("worker-a", 30), third = store().claim("worker-a", 30);
+  ASSERT_TRUE(second && third);
+  EXPECT_EQ(second->record.id, cells[0].id);
+  EXPECT_EQ(third->record.id, cells[1].id);
+}
+
 TEST_P(StorageContract, ConcurrentClaimersNeverShareAJob) {
   constexpr int kJobs = 60, kThreads = 4;
   insert_jobs(kJobs);

@@ -29,6 +29,30 @@ json wait_for_study(httplib::Client& c, const std::string& id, const std::set<st
   throw std::runtime_error("study " + id + " did not finish; last: " + doc.dump());
 }
 
+// One worker, a queue of 2, a study of 12 slow cells (3 starts each): a gait submitted after it is
+// accepted although 12 cells wait, and runs before the cells still waiting (it used to wait
+// behind all of them, or be refused with 503 queue_full).
+TEST(ServerStudies, AGaitSubmittedDuringALargeStudyGoesBeforeItsWaitingCells) {
+  ServerProcess server({"--workers", "1", "--queue-length", "2"});
+  auto c = server.client();
+  const json spec = json::parse(R"({"base": {"solver": {"multistart": 2}},
+    "axes": [{"field": "robot.links.torso.mass", "values": [11, 12, 13, 14]}],
+    "speeds": {"from": 0.25, "to": 0.35, "steps": 3}})");
+  auto res = post_json(c, "/v1/studies", spec);
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const std::string study = json::parse(res->body)["id"];
+  res = post_json(c, "/v1/jobs", quick_job());
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const std::string gait = json::parse(res->body)["id"];
+  EXPECT_EQ(wait_for(c, gait, {"succeeded", "failed"})["status"], "succeeded");
+  const json counts = get_study(c, study)["counts"];
+  EXPECT_GE(counts["queued"].get<int>(), 8) << counts;  // at most the cell running when it came, and the next
+  EXPECT_EQ(parse(c.Post(("/v1/studies/" + study + "/cancel").c_str()))["id"], study);
+  wait_for_study(c, study, {"cancelled", "succeeded"});
+}
+
 TEST(ServerStudies, AStudyRunsEveryCellAsAJobAndReportsThemAsATable) {
   ServerProcess server({"--workers", "2"});
   auto c = server.client();
