@@ -35,6 +35,26 @@ JobRecord queued_job(int i) {
   return r;
 }
 
+// A study over `speeds` (one axis-less cell each), its cells queued jobs 100, 101, ...
+struct QueuedStudy {
+  StudyRecord study;
+  std::vector<JobRecord> cells;
+};
+QueuedStudy queued_study(const std::vector<double>& speeds) {
+  QueuedStudy q;
+  q.study.id = random_token();
+  q.study.spec = {{"axes", json::array()}, {"speeds", speeds}};
+  q.study.cells = static_cast<int>(speeds.size());
+  q.study.created_at = 1700000000000;
+  for (int i = 0; i < q.study.cells; ++i) {
+    JobRecord c = queued_job(100 + i);
+    c.kind = JobKind::kStudyCell;
+    c.request["study"] = {{"id", q.study.id}, {"index", i}};
+    q.cells.push_back(c);
+  }
+  return q;
+}
+
 // Replaces the database name of a postgresql:// URL.
 std::string with_database(const std::string& url, const std::string& db) {
   const std::size_t query = url.find('?');
@@ -193,18 +213,7 @@ TEST_P(StorageContract, ClaimsTheOldestQueuedJobWithAFreshLease) {
 // A study of thousands of cells must not hold back a single job submitted after it: single jobs
 // are claimed first, and only they count toward --queue-length.
 TEST_P(StorageContract, SingleJobsGoBeforeOlderStudyCellsAndAloneCountTowardTheQueue) {
-  StudyRecord study;
-  study.id = random_token();
-  study.spec = {{"axes", json::array()}, {"speeds", {0.2, 0.3}}};
-  study.cells = 2;
-  study.created_at = 1700000000000;
-  std::vector<JobRecord> cells;
-  for (int i = 0; i < 2; ++i) {
-    JobRecord c = queued_job(100 + i);
-    c.kind = JobKind::kStudyCell;
-    c.request["study"] = {{"id", study.id}, {"index", i}};
-    cells.push_back(c);
-  }
+  auto [study, cells] = queued_study({0.2, 0.3});
   store().insert_study(study, cells);
   EXPECT_EQ(store().count_queued_single_jobs(), 0);
   JobRecord single = queued_job(1);
@@ -424,18 +433,7 @@ namespace gaitsynth::server::test {
 namespace {
 
 TEST_P(StorageContract, AStudyIsStoredWithItsCellsLinkedAndGoesWithThem) {
-  StudyRecord study;
-  study.id = random_token();
-  study.spec = {{"axes", json::array()}, {"speeds", {0.2, 0.3, 0.4}}};
-  study.cells = 3;
-  study.created_at = 1700000000000;
-  std::vector<JobRecord> cells;
-  for (int i = 0; i < 3; ++i) {
-    JobRecord c = queued_job(100 + i);
-    c.kind = JobKind::kStudyCell;
-    c.request["study"] = {{"id", study.id}, {"index", i}};
-    cells.push_back(c);
-  }
+  auto [study, cells] = queued_study({0.2, 0.3, 0.4});
   JobRecord other = queued_job(1);
   store().insert(other);
   store().insert_study(study, cells);
