@@ -167,24 +167,25 @@ class PostgresStorage final : public Storage {
     ClaimedJob claimed;
     claimed.lease_token = random_token();
     return with_connection([&](pqxx::connection& c) -> std::optional<ClaimedJob> {
+      pqxx::work w(c);
       // single jobs before study cells (JobManager's queues do the same in one process), each by
-      // its own partial index
-      for (const char* kind : {"kind <> 'study_cell'", "kind = 'study_cell'"}) {
-        pqxx::work w(c);
-        const pqxx::result r = w.exec_params(
-            std::string("WITH next AS (SELECT seq FROM jobs WHERE status = 'queued' AND ") + kind +
-                " ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED) "
-                "UPDATE jobs SET status = 'running', attempts = jobs.attempts + 1, started_at = " GS_NOW_MS
-                ", progress = NULL, lease_token = $1, lease_expires_at = " GS_NOW_MS " + $2::BIGINT, worker = $3 "
-                "FROM next WHERE jobs.seq = next.seq RETURNING " +
-                prefixed_columns(),
-            claimed.lease_token, lease_ms(lease_s), worker);
-        w.commit();
-        if (r.empty()) continue;
-        claimed.record = job_from_row(r[0]);
-        return claimed;
-      }
-      return std::optional<ClaimedJob>{};
+      // its own partial index; the cells' lookup is skipped (a one-time filter) when a single job
+      // was found, so one statement claims either
+      const pqxx::result r = w.exec_params(
+          std::string("WITH single AS (SELECT seq FROM jobs WHERE status = 'queued' AND kind <> 'study_cell' "
+                      "ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
+                      "cell AS (SELECT seq FROM jobs WHERE status = 'queued' AND kind = 'study_cell' "
+                      "AND NOT EXISTS (SELECT 1 FROM single) ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED), "
+                      "next AS (SELECT seq FROM single UNION ALL SELECT seq FROM cell) "
+                      "UPDATE jobs SET status = 'running', attempts = jobs.attempts + 1, started_at = " GS_NOW_MS
+                      ", progress = NULL, lease_token = $1, lease_expires_at = " GS_NOW_MS " + $2::BIGINT, worker = $3 "
+                      "FROM next WHERE jobs.seq = next.seq RETURNING ") +
+              prefixed_columns(),
+          claimed.lease_token, lease_ms(lease_s), worker);
+      w.commit();
+      if (r.empty()) return std::nullopt;
+      claimed.record = job_from_row(r[0]);
+      return claimed;
     });
   }
 
