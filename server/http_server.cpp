@@ -282,6 +282,7 @@ void HttpServer::Impl::handle(const Route& route, const Request& req, Response& 
                  {"workers", config.workers},
                  {"busy_workers", jobs.busy_workers()},
                  {"queue_length", jobs.queue_length()},
+                 {"study_cells_waiting", jobs.study_cells_waiting()},
                  {"queue_capacity", config.queue_length},
                  {"images", Artifacts::images_available()}});
       return;

@@ -289,7 +289,13 @@ JobSnapshot JobManager::wait_for_change(const std::string& id, std::uint64_t see
 std::size_t JobManager::queue_length() const {
   if (shared_) return shared_->queue_length();
   std::lock_guard lock(mutex_);
-  return queue_.size() + cell_queue_.size();
+  return queue_.size();
+}
+
+std::size_t JobManager::study_cells_waiting() const {
+  if (shared_) return shared_->study_cells_waiting();
+  std::lock_guard lock(mutex_);
+  return cell_queue_.size();
 }
 
 long JobManager::claims() const { return shared_ ? shared_->claims() : 0; }

@@ -77,7 +77,8 @@ class JobManager {
   bool stopping() const { return stopping_.load(); }
   // Counts deletions: a cache filled while this changed may hold a deleted job's data.
   std::uint64_t deletions() const { return deletions_.load(); }
-  std::size_t queue_length() const;
+  std::size_t queue_length() const;          // single jobs waiting (what --queue-length bounds)
+  std::size_t study_cells_waiting() const;   // study cells waiting behind them
   int busy_workers() const;
   // Seconds a client should wait before submitting again when the queue is full.
   int retry_after_s() const;

@@ -48,7 +48,8 @@ json schemas(const ServerConfig& config) {
                    {"schema_version", {{"type", "integer"}}},
                    {"workers", {{"type", "integer"}}},
                    {"busy_workers", {{"type", "integer"}}},
-                   {"queue_length", {{"type", "integer"}}},
+                   {"queue_length", {{"type", "integer"}, {"description", "single jobs waiting (at most queue_capacity)"}}},
+                   {"study_cells_waiting", {{"type", "integer"}, {"description", "study cells waiting behind the single jobs"}}},
                    {"queue_capacity", {{"type", "integer"}}},
                    {"images", {{"type", "boolean"}}}}}};
   s["ServerLimits"] = {

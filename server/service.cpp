@@ -48,8 +48,11 @@ void add_collectors(Metrics& metrics, Storage& storage, JobManager& jobs, Artifa
     out += "# HELP gaitsynth_jobs Jobs in the storage, by status.\n# TYPE gaitsynth_jobs gauge\n";
     for (const auto& [status, count] : storage.count_by_status())
       out += std::string("gaitsynth_jobs{status=\"") + to_string(status) + "\"} " + std::to_string(count) + "\n";
-    out += "# HELP gaitsynth_queue_length Jobs waiting for a worker.\n# TYPE gaitsynth_queue_length gauge\n";
+    out += "# HELP gaitsynth_queue_length Single jobs waiting for a worker.\n# TYPE gaitsynth_queue_length gauge\n";
     out += "gaitsynth_queue_length " + std::to_string(jobs.queue_length()) + "\n";
+    out += "# HELP gaitsynth_study_cells_waiting Study cells waiting behind the single jobs.\n"
+           "# TYPE gaitsynth_study_cells_waiting gauge\n";
+    out += "gaitsynth_study_cells_waiting " + std::to_string(jobs.study_cells_waiting()) + "\n";
     out += "# HELP gaitsynth_queue_capacity Jobs that may wait (--queue-length).\n# TYPE gaitsynth_queue_capacity gauge\n";
     out += "gaitsynth_queue_capacity " + std::to_string(config.queue_length) + "\n";
     out += "# HELP gaitsynth_workers Worker threads.\n# TYPE gaitsynth_workers gauge\n";

@@ -1,5 +1,6 @@
 #include "server/shared_jobs.hpp"
 
+#include <algorithm>
 #include <functional>
 
 #include "server/http_util.hpp"
@@ -47,7 +48,7 @@ RecoveryReport SharedJobs::start() {
 }
 
 JobRecord SharedJobs::submit(const JobRequest& request, json warm_start_parameters) {
-  if (storage_.count_queued_single_jobs() >= config_.queue_length) {
+  if (queue_length() >= static_cast<std::size_t>(config_.queue_length)) {
     metrics_.queue_rejected++;
     throw JobError(JobErrorKind::kQueueFull, "queue_full",
                    "the job queue is full (" + std::to_string(config_.queue_length) + " waiting); try again later", "", 5);
@@ -119,8 +120,11 @@ void SharedJobs::shutdown(ShutdownMode mode, double grace_s) {
   worker_.reset();
 }
 
-std::size_t SharedJobs::queue_length() {
-  return static_cast<std::size_t>(storage_.count_by_status().at(JobStatus::kQueued));
+std::size_t SharedJobs::queue_length() { return static_cast<std::size_t>(storage_.count_queued_single_jobs()); }
+
+std::size_t SharedJobs::study_cells_waiting() {
+  const long queued = storage_.count_by_status().at(JobStatus::kQueued);
+  return static_cast<std::size_t>(std::max(0L, queued - storage_.count_queued_single_jobs()));
 }
 
 int SharedJobs::busy_workers() const { return worker_ ? worker_->busy() : 0; }

@@ -35,7 +35,8 @@ class SharedJobs {
   void wait_for_change(const std::string& id, std::uint64_t seen, std::chrono::milliseconds timeout,
                        std::uint64_t& version, std::optional<JobRecord>& job, const std::atomic<bool>& stopping);
   void shutdown(ShutdownMode mode, double grace_s);
-  std::size_t queue_length();
+  std::size_t queue_length();  // single jobs waiting
+  std::size_t study_cells_waiting();
   int busy_workers() const;
   long claims() const;
 

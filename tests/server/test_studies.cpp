@@ -46,6 +46,9 @@ TEST(ServerStudies, AGaitSubmittedDuringALargeStudyGoesBeforeItsWaitingCells) {
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 202) << res->body;
   const std::string gait = json::parse(res->body)["id"];
+  const json health = parse(c.Get("/healthz"));
+  EXPECT_LE(health["queue_length"].get<int>(), 1) << health;  // the gait, if no worker has it yet
+  EXPECT_GE(health["study_cells_waiting"].get<int>(), 10) << health;
   EXPECT_EQ(wait_for(c, gait, {"succeeded", "failed"})["status"], "succeeded");
   const json counts = get_study(c, study)["counts"];
   EXPECT_GE(counts["queued"].get<int>(), 8) << counts;  // at most the cell running when it came, and the next
