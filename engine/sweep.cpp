@@ -160,7 +160,9 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
   };
   // One direction of a chain from its first point: each speed warm-started from the secant through
   // the two last feasible points (docs/method.md §12 item 8), or from the last one alone.
-  auto run_outward = [&](const Chain& c, std::optional<Parameters> last, bool upward) {
+  // `last`: the chain's first point, or the caller's warm start when that point failed
+  // (`last_solved` false: not a point of this chain, no secant through it).
+  auto run_outward = [&](const Chain& c, std::optional<Parameters> last, bool last_solved, bool upward) {
     Parameters before = Parameters::Zero();  // the feasible point solved before `last`, if any
     bool have_before = false;
     double v_last = order[c.first], v_before = 0;
@@ -174,14 +176,14 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
         start = Parameters(*last + kSecantDamping * ((order[*i] - v_last) / (v_last - v_before)) * (*last - before));
       const std::optional<Parameters> solved = solve(*i, start, last);
       if (!solved) continue;
-      if (last) before = *last, v_before = v_last, have_before = true;
-      last = solved, v_last = order[*i];
+      if (last_solved) before = *last, v_before = v_last, have_before = true;
+      last = solved, v_last = order[*i], last_solved = true;
     }
   };
   auto run_chain = [&](const Chain& c) {
     const std::optional<Parameters> first = solve(c.first, base.warm_start, base.warm_start);
-    run_outward(c, first ? first : base.warm_start, true);
-    if (!cancelled()) run_outward(c, first ? first : base.warm_start, false);
+    run_outward(c, first ? first : base.warm_start, first.has_value(), true);
+    if (!cancelled()) run_outward(c, first ? first : base.warm_start, first.has_value(), false);
   };
 
   // Contiguous chains of nearly equal expected cost, at most one per thread.
