@@ -158,32 +158,37 @@ std::vector<OptimizeResult> sweep(const OptimizeRequest& base, const std::vector
     }
     return res.feasible ? std::optional<Parameters>(res.parameters) : std::nullopt;
   };
-  // One direction of a chain from its first point: each speed warm-started from the secant through
-  // the two last feasible points (docs/method.md §12 item 8), or from the last one alone.
-  // `last`: the chain's first point, or the caller's warm start when that point failed
-  // (`last_solved` false: not a point of this chain, no secant through it).
-  auto run_outward = [&](const Chain& c, std::optional<Parameters> last, bool last_solved, bool upward) {
-    Parameters before = Parameters::Zero();  // the feasible point solved before `last`, if any
-    bool have_before = false;
-    double v_last = order[c.first], v_before = 0;
+  // A speed solved feasible in a chain, for the secant through the two last ones.
+  struct Solved {
+    double speed;
+    Parameters p;
+  };
+  // One direction of a chain from its first point (if that ended feasible): each speed
+  // warm-started from the last feasible point, at the slow speeds from the secant through the two
+  // last (docs/method.md §12 item 8); from the caller's warm start while the chain has none.
+  auto run_outward = [&](const Chain& c, std::optional<Solved> last, bool upward) {
+    std::optional<Solved> before;
     const auto next = [&](size_t i) -> std::optional<size_t> {
       if (upward) return i + 1 < c.end ? std::optional<size_t>(i + 1) : std::nullopt;
       return i > c.begin ? std::optional<size_t>(i - 1) : std::nullopt;
     };
     for (std::optional<size_t> i = next(c.first); i && !cancelled(); i = next(*i)) {
-      std::optional<Parameters> start = last;
-      if (last && have_before && expected_cost(order[*i], base.robot) > 1.0)
-        start = Parameters(*last + kSecantDamping * ((order[*i] - v_last) / (v_last - v_before)) * (*last - before));
-      const std::optional<Parameters> solved = solve(*i, start, last);
+      const std::optional<Parameters> neighbour = last ? std::optional<Parameters>(last->p) : base.warm_start;
+      std::optional<Parameters> start = neighbour;
+      if (before && expected_cost(order[*i], base.robot) > 1.0)
+        start = Parameters(last->p + kSecantDamping * ((order[*i] - last->speed) / (last->speed - before->speed)) *
+                                         (last->p - before->p));
+      const std::optional<Parameters> solved = solve(*i, start, neighbour);
       if (!solved) continue;
-      if (last_solved) before = *last, v_before = v_last, have_before = true;
-      last = solved, v_last = order[*i], last_solved = true;
+      before = last;
+      last = Solved{order[*i], *solved};
     }
   };
   auto run_chain = [&](const Chain& c) {
     const std::optional<Parameters> first = solve(c.first, base.warm_start, base.warm_start);
-    run_outward(c, first ? first : base.warm_start, first.has_value(), true);
-    if (!cancelled()) run_outward(c, first ? first : base.warm_start, first.has_value(), false);
+    const std::optional<Solved> start = first ? std::optional<Solved>(Solved{order[c.first], *first}) : std::nullopt;
+    run_outward(c, start, true);
+    if (!cancelled()) run_outward(c, start, false);
   };
 
   // Contiguous chains of nearly equal expected cost, at most one per thread.
