@@ -173,7 +173,7 @@ CREATE TABLE study_cells (
 
 // The claim takes a waiting single job before any study cell (docs/scale-out.md §2): one partial
 // index for each, so that neither lookup scans the other's rows (20 000 queued cells made one
-// claim ordered by kind 2.3 ms on SQLite, 2.5 µs by index).
+// claim ordered by kind 2.3 ms on SQLite, 2 µs by index).
 constexpr std::string_view kV5 = R"sql(
 CREATE INDEX jobs_queued_single ON jobs (seq) WHERE status = 'queued' AND kind <> 'study_cell';
 CREATE INDEX jobs_queued_cells ON jobs (seq) WHERE status = 'queued' AND kind = 'study_cell';

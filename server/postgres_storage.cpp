@@ -357,11 +357,13 @@ class PostgresStorage final : public Storage {
     });
   }
 
-  long count_queued_single_jobs() override {
+  QueuedCounts count_queued() override {
     return with_connection([&](pqxx::connection& c) {
       pqxx::read_transaction t(c);
-      return static_cast<long>(
-          integer(t.exec1("SELECT COUNT(*) FROM jobs WHERE status = 'queued' AND kind <> 'study_cell'")[0]));
+      const pqxx::row row =
+          t.exec1("SELECT (SELECT COUNT(*) FROM jobs WHERE status = 'queued' AND kind <> 'study_cell'), "
+                  "(SELECT COUNT(*) FROM jobs WHERE status = 'queued' AND kind = 'study_cell')");
+      return QueuedCounts{static_cast<long>(integer(row[0])), static_cast<long>(integer(row[1]))};
     });
   }
 

@@ -1,6 +1,5 @@
 #include "server/shared_jobs.hpp"
 
-#include <algorithm>
 #include <functional>
 
 #include "server/http_util.hpp"
@@ -120,12 +119,9 @@ void SharedJobs::shutdown(ShutdownMode mode, double grace_s) {
   worker_.reset();
 }
 
-std::size_t SharedJobs::queue_length() { return static_cast<std::size_t>(storage_.count_queued_single_jobs()); }
+std::size_t SharedJobs::queue_length() { return static_cast<std::size_t>(storage_.count_queued().single_jobs); }
 
-std::size_t SharedJobs::study_cells_waiting() {
-  const long queued = storage_.count_by_status().at(JobStatus::kQueued);
-  return static_cast<std::size_t>(std::max(0L, queued - storage_.count_queued_single_jobs()));
-}
+std::size_t SharedJobs::study_cells_waiting() { return static_cast<std::size_t>(storage_.count_queued().study_cells); }
 
 int SharedJobs::busy_workers() const { return worker_ ? worker_->busy() : 0; }
 long SharedJobs::claims() const { return worker_ ? worker_->claims() : 0; }

@@ -613,10 +613,15 @@ class SqliteStorage final : public Storage {
     return removed;
   }
 
-  long count_queued_single_jobs() override {
+  QueuedCounts count_queued() override {
     Reader r(*this);
-    Statement s(r.db, "SELECT COUNT(*) FROM jobs INDEXED BY jobs_queued_single WHERE status = 'queued' AND kind <> 'study_cell'");
-    return s.step() ? static_cast<long>(s.integer(0)) : 0;
+    Statement s(r.db,
+                "SELECT (SELECT COUNT(*) FROM jobs INDEXED BY jobs_queued_single WHERE status = 'queued' "
+                "AND kind <> 'study_cell'), (SELECT COUNT(*) FROM jobs INDEXED BY jobs_queued_cells "
+                "WHERE status = 'queued' AND kind = 'study_cell')");
+    QueuedCounts counts;
+    if (s.step()) counts = {static_cast<long>(s.integer(0)), static_cast<long>(s.integer(1))};
+    return counts;
   }
 
   std::map<JobStatus, long> count_by_status() override {

@@ -96,8 +96,12 @@ class Storage {
   virtual std::vector<std::string> queued_ids() = 0;  // in submission order
   virtual std::optional<StoredResult> result(const std::string& id) = 0;
   virtual std::map<JobStatus, long> count_by_status() = 0;
-  // Queued jobs other than study cells: what --queue-length bounds.
-  virtual long count_queued_single_jobs() = 0;
+  // Queued jobs by kind, each counted by its own partial index: the single jobs (what
+  // --queue-length bounds) and the study cells waiting behind them.
+  struct QueuedCounts {
+    long single_jobs = 0, study_cells = 0;
+  };
+  virtual QueuedCounts count_queued() = 0;
 
   virtual int schema_version() const = 0;
 

@@ -215,15 +215,17 @@ TEST_P(StorageContract, ClaimsTheOldestQueuedJobWithAFreshLease) {
 TEST_P(StorageContract, SingleJobsGoBeforeOlderStudyCellsAndAloneCountTowardTheQueue) {
   auto [study, cells] = queued_study({0.2, 0.3});
   store().insert_study(study, cells);
-  EXPECT_EQ(store().count_queued_single_jobs(), 0);
+  EXPECT_EQ(store().count_queued().single_jobs, 0);
+  EXPECT_EQ(store().count_queued().study_cells, 2);
   JobRecord single = queued_job(1);
   store().insert(single);
-  EXPECT_EQ(store().count_queued_single_jobs(), 1);
+  EXPECT_EQ(store().count_queued().single_jobs, 1);
   EXPECT_EQ(store().count_by_status().at(JobStatus::kQueued), 3);
   const auto first = store().claim("worker-a", 30);
   ASSERT_TRUE(first);
   EXPECT_EQ(first->record.id, single.id);
-  EXPECT_EQ(store().count_queued_single_jobs(), 0);
+  EXPECT_EQ(store().count_queued().single_jobs, 0);
+  EXPECT_EQ(store().count_queued().study_cells, 2);
   const auto second = store().claim("worker-a", 30), third = store().claim("worker-a", 30);
   ASSERT_TRUE(second && third);
   EXPECT_EQ(second->record.id, cells[0].id);
