@@ -298,11 +298,10 @@ async function loadLimits() {
 }
 
 async function start() {
-  const opened = opensRequested;
   await Promise.all([loadLimits(), loadRobot(), history.load(), refreshServerStatus()]);
   // the history is up before the rest: a job opened from it meanwhile is the one to show, not the
   // address the page was loaded with (followed afterwards, it replaced the user's choice)
-  if (opensRequested === opened) followAddress();
+  if (opensRequested === 0) followAddress();
 }
 
 start();
